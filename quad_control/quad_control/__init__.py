@@ -1,0 +1,1 @@
+"""Quadrotor attitude control: Lyapunov, fuzzy and fuzzy-Lyapunov laws and mixer."""

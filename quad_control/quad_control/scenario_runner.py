@@ -1,0 +1,267 @@
+"""Run a scenario with the real nodes as separate processes over DDS, and record it.
+
+The runner starts the recorder, the controller and the plant the way a user would
+(installed executables, ROS parameters on the command line), sends the setpoint
+or trajectory over its topic, shows progress from ``/clock``, stops everything
+with SIGINT and returns the bag. It never interprets the physics itself.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from typing import Callable, Optional, Sequence
+
+from quad_control.scenario import Scenario
+
+#: Topics every scenario bag holds.
+RECORDED_TOPICS = ('imu', 'attitude', 'rotor_speeds', 'motor_command', 'attitude_reference',
+                   'control_effort', 'lyapunov', 'lyapunov_rate', 'attitude_setpoint',
+                   'attitude_trajectory', '/diagnostics', '/clock')
+
+#: The plant logs "sim time T s of D s" at every tenth of a bounded run.
+PROGRESS = re.compile(r'sim time ([0-9.]+) s of')
+
+
+class RunnerError(RuntimeError):
+    """A process of the run failed or did not come up; the message says which and why."""
+
+
+@dataclass
+class ManagedProcess:
+    """A child process with its log file."""
+
+    name: str
+    process: subprocess.Popen
+    log_path: str
+
+    def log_text(self) -> str:
+        """Everything the process printed so far."""
+        try:
+            with open(self.log_path, encoding='utf-8', errors='replace') as stream:
+                return stream.read()
+        except OSError:
+            return ''
+
+    def last_line(self) -> str:
+        """The last non-empty line it printed (for error messages)."""
+        lines = [line for line in self.log_text().splitlines() if line.strip()]
+        return lines[-1] if lines else '(no output)'
+
+
+def executable(package: str, name: str) -> str:
+    """Path of an installed executable: <prefix>/lib/<package>/<name>, as ros2 run finds it."""
+    from ament_index_python.packages import get_package_prefix, PackageNotFoundError
+    try:
+        prefix = get_package_prefix(package)
+    except (PackageNotFoundError, OSError) as error:
+        raise RunnerError(f'package {package} not found on AMENT_PREFIX_PATH ({error}); '
+                          'source install/setup.bash (or tools/env.sh)') from None
+    path = os.path.join(prefix, 'lib', package, name)
+    if not os.access(path, os.X_OK):
+        raise RunnerError(f'{path}: not an executable; build the workspace with colcon')
+    return path
+
+
+def ros_environment() -> dict[str, str]:
+    """The environment for the children: loopback-only discovery, a fixed domain."""
+    env = dict(os.environ)
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    env.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
+    env['PYTHONUNBUFFERED'] = '1'
+    return env
+
+
+def _parameter_args(parameters: dict[str, object]) -> list[str]:
+    """``--ros-args -p name:=value ...`` with values written so their type is unambiguous."""
+    args = ['--ros-args']
+    for name, value in parameters.items():
+        if isinstance(value, bool):
+            text = 'true' if value else 'false'
+        elif isinstance(value, float):
+            text = repr(value)
+        elif isinstance(value, (list, tuple)):
+            text = '[' + ', '.join(repr(float(v)) for v in value) + ']'
+        else:
+            text = str(value)
+        args += ['-p', f'{name}:={text}']
+    return args
+
+
+def plant_parameters(scenario: Scenario, lockstep: bool) -> dict[str, object]:
+    """ROS parameters of the plant for a scenario."""
+    parameters: dict[str, object] = {
+        'vehicle_file': scenario.vehicle_file, 'mode': scenario.mode,
+        'time_mode': 'lockstep' if lockstep else 'realtime',
+        'physics_step': scenario.physics_step, 'publish_rate': scenario.control_rate,
+        'initial_attitude': list(scenario.initial_attitude),
+        'max_sim_time': scenario.duration, 'exit_when_done': True,
+        'min_subscribers': 2,
+    }
+    if scenario.disturbance is not None:
+        parameters.update({'disturbance_start': scenario.disturbance.start,
+                           'disturbance_duration': scenario.disturbance.duration,
+                           'disturbance_torque': list(scenario.disturbance.torque)})
+    return parameters
+
+
+def controller_parameters(scenario: Scenario, lockstep: bool) -> dict[str, object]:
+    """ROS parameters of the controller for a scenario."""
+    parameters: dict[str, object] = {
+        'controller': scenario.controller, 'vehicle_file': scenario.controller_vehicle_file,
+        'k1': scenario.gains[0], 'k2': scenario.gains[1], 'k3': scenario.gains[2],
+        'use_sim_time': lockstep,
+    }
+    if scenario.fuzzy_file:
+        parameters['fuzzy_file'] = scenario.fuzzy_file
+    return parameters
+
+
+class ScenarioRun:
+    """One run of a scenario over DDS into ``outdir`` (bag/ and logs/)."""
+
+    def __init__(self, scenario: Scenario, outdir: str, lockstep: Optional[bool] = None,
+                 progress: Optional[Callable[[float, float], None]] = None) -> None:
+        self.scenario = scenario
+        self.outdir = outdir
+        self.lockstep = scenario.time_mode == 'lockstep' if lockstep is None else lockstep
+        self.progress = progress
+        self.bag_path = os.path.join(outdir, 'bag')
+        self.log_dir = os.path.join(outdir, 'logs')
+        self.env = ros_environment()
+        self.processes: list[ManagedProcess] = []
+
+    def _start(self, name: str, command: Sequence[str]) -> ManagedProcess:
+        """Start a child with its output in logs/<name>.log."""
+        log_path = os.path.join(self.log_dir, f'{name}.log')
+        with open(log_path, 'w', encoding='utf-8') as log:
+            process = subprocess.Popen(list(command), stdout=log, stderr=subprocess.STDOUT,
+                                       env=self.env, stdin=subprocess.DEVNULL)
+        managed = ManagedProcess(name, process, log_path)
+        self.processes.append(managed)
+        return managed
+
+    def _wait_for_text(self, managed: ManagedProcess, text: str, timeout: float) -> None:
+        """Wait until the child printed ``text``; fail if it exits or times out."""
+        deadline = time.monotonic() + timeout
+        while text not in managed.log_text():
+            if managed.process.poll() is not None:
+                raise RunnerError(f'{managed.name} exited with code {managed.process.returncode}'
+                                  f' before it was ready: {managed.last_line()}')
+            if time.monotonic() > deadline:
+                raise RunnerError(f'{managed.name} not ready within {timeout:g} s (waited for '
+                                  f'"{text}"): {managed.last_line()}')
+            time.sleep(0.05)
+
+    def run(self) -> str:
+        """Run the scenario; return the bag path. Children are always stopped."""
+        os.makedirs(self.log_dir, exist_ok=True)
+        try:
+            self._run()
+        finally:
+            self.stop_all()
+        return self.bag_path
+
+    def _run(self) -> None:
+        scenario = self.scenario
+        recorder = self._start('recorder', [executable('quad_msgs_util', 'record'), '-o',
+                                            self.bag_path, *RECORDED_TOPICS]
+                               + (['--use-sim-time'] if self.lockstep else []))
+        self._wait_for_text(recorder, 'recording to', 30.0)
+        controller = self._start('controller', [executable('quad_control', 'controller_node')]
+                                 + _parameter_args(controller_parameters(scenario,
+                                                                         self.lockstep)))
+        self._wait_for_text(controller, 'controller ', 30.0)
+        self._send_reference(controller)
+        plant = self._start('plant', [executable('quad_plant', 'plant_node')]
+                            + _parameter_args(plant_parameters(scenario, self.lockstep)))
+        self._watch(plant)
+        time.sleep(0.5)  # let the last messages reach the recorder
+
+    def _send_reference(self, controller: ManagedProcess) -> None:
+        """Publish the setpoint and/or trajectory and wait until the controller took it."""
+        import rclpy
+        from geometry_msgs.msg import Vector3Stamped
+        from trajectory_msgs.msg import JointTrajectory
+
+        from quad_msgs_util import topics
+        from quad_msgs_util.conversions import joint_trajectory, vector3_stamped
+        from quad_msgs_util.one_shot import publish_when_matched
+
+        scenario = self.scenario
+        context = rclpy.Context()
+        rclpy.init(context=context)
+        try:
+            node = rclpy.create_node('scenario_runner', context=context)
+            if scenario.setpoint is not None:
+                publisher = node.create_publisher(Vector3Stamped, topics.ATTITUDE_SETPOINT,
+                                                  topics.state_qos())
+                message = vector3_stamped(Vector3Stamped().header.stamp, '', scenario.setpoint)
+                if not publish_when_matched(node, publisher, message, 30.0, subscribers=2):
+                    raise RunnerError('no controller and recorder on attitude_setpoint')
+                self._wait_for_text(controller, 'setpoint accepted', 10.0)
+            trajectory = scenario.build_trajectory()
+            if trajectory is not None:
+                publisher = node.create_publisher(JointTrajectory, topics.ATTITUDE_TRAJECTORY,
+                                                  topics.state_qos())
+                message = joint_trajectory(trajectory.axes, trajectory.times,
+                                           trajectory.positions, trajectory.velocities)
+                if not publish_when_matched(node, publisher, message, 30.0, subscribers=2):
+                    raise RunnerError('no controller and recorder on attitude_trajectory')
+                self._wait_for_text(controller, 'trajectory accepted', 10.0)
+            node.destroy_node()
+        finally:
+            rclpy.try_shutdown(context=context)
+
+    def _watch(self, plant: ManagedProcess) -> None:
+        """Wait for the plant to finish the scenario, showing progress from its log."""
+        scenario = self.scenario
+        wall_limit = 120.0 + 20.0 * scenario.duration
+        start = time.monotonic()
+        while plant.process.poll() is None:
+            for managed in self.processes:
+                if managed is not plant and managed.process.poll() is not None:
+                    raise RunnerError(f'{managed.name} died during the run (code '
+                                      f'{managed.process.returncode}): {managed.last_line()}')
+            elapsed = time.monotonic() - start
+            if elapsed > wall_limit:
+                raise RunnerError(f'plant did not finish {scenario.duration:g} s of simulated '
+                                  f'time within {wall_limit:g} s: {plant.last_line()}')
+            if self.progress is not None:
+                found = PROGRESS.findall(plant.log_text()[-2000:])
+                fraction = float(found[-1]) / scenario.duration if found else 0.0
+                self.progress(min(fraction, 1.0), elapsed)
+            time.sleep(0.2)
+        if plant.process.returncode != 0:
+            raise RunnerError(f'plant exited with code {plant.process.returncode}: '
+                              f'{plant.last_line()}')
+
+    def stop_all(self) -> None:
+        """SIGINT every child still running (recorder last), then wait; SIGKILL stragglers."""
+        order = sorted(self.processes, key=lambda m: m.name == 'recorder')
+        for managed in order:
+            if managed.process.poll() is None:
+                managed.process.send_signal(signal.SIGINT)
+                try:
+                    managed.process.wait(timeout=15.0)
+                except subprocess.TimeoutExpired:
+                    managed.process.kill()
+                    managed.process.wait()
+        failures = [m for m in self.processes
+                    if m.process.returncode not in (0, None, -signal.SIGINT)]
+        if failures and sys.exc_info()[0] is None:
+            names = ', '.join(f'{m.name} ({m.process.returncode})' for m in failures)
+            raise RunnerError(f'children exited with errors: {names}; see {self.log_dir}')
+
+
+def progress_bar(fraction: float, elapsed: float) -> None:
+    """A one-line progress display on stderr."""
+    filled = int(30 * fraction)
+    sys.stderr.write(f'\r  [{"#" * filled}{"." * (30 - filled)}] {100 * fraction:5.1f} % '
+                     f'{elapsed:6.1f} s wall')
+    sys.stderr.flush()

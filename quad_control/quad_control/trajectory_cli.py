@@ -1,0 +1,97 @@
+"""``ros2 run quad_control trajectory``: send an attitude trajectory to a controller.
+
+``--preset paper`` is the seed paper's tracking task (roll 20 deg at 0.5 rad/s, yaw
+10 deg at 0.1 rad/s); otherwise give per-axis sinusoids with --amplitude/--frequency.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from typing import Optional, Sequence
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.utilities import remove_ros_args
+from trajectory_msgs.msg import JointTrajectory
+
+from quad_control.reference import AXES, PAPER_TRACKING, SampledTrajectory, sinusoid_trajectory
+from quad_msgs_util import topics
+from quad_msgs_util.conversions import joint_trajectory
+from quad_msgs_util.one_shot import publish_when_matched
+
+
+def parse_arguments(argv: Sequence[str]) -> argparse.Namespace:
+    """Command-line options (ROS arguments already removed)."""
+    parser = argparse.ArgumentParser(prog='trajectory', description=(
+        'Publish a sampled roll/pitch/yaw sinusoid as trajectory_msgs/JointTrajectory on '
+        'attitude_trajectory; it starts when the controller receives it.'))
+    parser.add_argument('--preset', choices=('paper',), help='paper: roll 20 deg @ 0.5 rad/s, '
+                        'yaw 10 deg @ 0.1 rad/s')
+    parser.add_argument('--amplitude', type=float, nargs=3, metavar=('ROLL', 'PITCH', 'YAW'),
+                        help='amplitudes (rad, or deg with --deg)')
+    parser.add_argument('--frequency', type=float, nargs=3, metavar=('ROLL', 'PITCH', 'YAW'),
+                        help='angular frequencies [rad/s]')
+    parser.add_argument('--deg', action='store_true', help='amplitudes are in degrees')
+    parser.add_argument('--duration', type=float, default=63.0, help='seconds (default 63)')
+    parser.add_argument('--sample-period', type=float, default=0.05,
+                        help='seconds between points (default 0.05)')
+    parser.add_argument('--wait', type=float, default=10.0,
+                        help='seconds to wait for a subscriber (default 10)')
+    parser.add_argument('--topic', default=topics.ATTITUDE_TRAJECTORY)
+    args = parser.parse_args(argv)
+    if args.preset is None and (args.amplitude is None or args.frequency is None):
+        parser.error('give --preset paper, or both --amplitude and --frequency')
+    numbers = list(args.amplitude or []) + list(args.frequency or []) + [args.duration]
+    if not all(math.isfinite(v) for v in numbers):
+        parser.error(f'amplitudes, frequencies and duration {numbers}: must be finite')
+    return args
+
+
+def build_trajectory(args: argparse.Namespace) -> SampledTrajectory:
+    """The sampled trajectory the arguments describe (ValueError on bad values)."""
+    if args.preset == 'paper':
+        amplitudes, frequencies = PAPER_TRACKING['amplitudes'], PAPER_TRACKING['frequencies']
+    else:
+        scale = math.pi / 180.0 if args.deg else 1.0
+        amplitudes = [a * scale for a in args.amplitude]
+        frequencies = args.frequency
+    return sinusoid_trajectory(amplitudes, frequencies, args.duration, args.sample_period)
+
+
+def trajectory_message(trajectory: SampledTrajectory) -> JointTrajectory:
+    """JointTrajectory with stamp 0 (start on receipt)."""
+    return joint_trajectory(trajectory.axes, trajectory.times, trajectory.positions,
+                            trajectory.velocities)
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Entry point."""
+    argv = list(sys.argv if argv is None else argv)
+    args = parse_arguments(remove_ros_args(argv)[1:])
+    try:
+        trajectory = build_trajectory(args)
+    except ValueError as error:
+        print(f'error: {error}', file=sys.stderr)
+        return 2
+    rclpy.init(args=argv)
+    try:
+        node = rclpy.create_node('trajectory')
+        publisher = node.create_publisher(JointTrajectory, args.topic, topics.state_qos())
+        if not publish_when_matched(node, publisher, trajectory_message(trajectory),
+                                    args.wait):
+            print(f'error: no subscriber on {publisher.topic_name} within {args.wait:g} s',
+                  file=sys.stderr)
+            return 1
+        print(f'sent {len(trajectory.times)} points over {trajectory.duration:g} s '
+              f'({", ".join(AXES)}) to {publisher.topic_name}')
+        return 0
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 0
+    finally:
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,1 @@
+"""Quadrotor message utilities: conversions, QoS table, bags, analysis and scenarios."""

@@ -1,0 +1,146 @@
+"""Plain values to and from the standard messages the system uses.
+
+Kept free of any plant or controller types so that both sides (and tools) share
+one conversion per message.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from sensor_msgs.msg import Imu, JointState
+
+from quad_msgs_util.topics import ROTOR_NAMES
+
+NANOSECONDS = 1_000_000_000
+
+
+def time_message(seconds: float) -> Time:
+    """builtin_interfaces/Time of a non-negative time in seconds (rounded to 1 ns)."""
+    total = round(seconds * NANOSECONDS)
+    return Time(sec=total // NANOSECONDS, nanosec=total % NANOSECONDS)
+
+
+def time_from_nanoseconds(nanoseconds: int) -> Time:
+    """builtin_interfaces/Time of an integer nanosecond count."""
+    return Time(sec=nanoseconds // NANOSECONDS, nanosec=nanoseconds % NANOSECONDS)
+
+
+def stamp_nanoseconds(stamp: Time) -> int:
+    """Integer nanoseconds of a stamp: exact, comparable."""
+    return stamp.sec * NANOSECONDS + stamp.nanosec
+
+
+def stamp_seconds(stamp: Time) -> float:
+    """Seconds of a stamp as a float."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def imu_message(stamp: Time, frame_id: str, orientation: Sequence[float],
+                angular_velocity: Sequence[float], specific_force: Sequence[float],
+                variances: Sequence[float] = (0.0, 0.0, 0.0)) -> Imu:
+    """sensor_msgs/Imu with diagonal covariances (REP-145) from per-quantity variances.
+
+    ``variances`` = (orientation [rad^2], angular velocity [(rad/s)^2], linear
+    acceleration [(m/s^2)^2]); zero means the simulator knows the value exactly.
+    """
+    message = Imu()
+    message.header.stamp = stamp
+    message.header.frame_id = frame_id
+    o = message.orientation
+    o.x, o.y, o.z, o.w = (float(v) for v in orientation)
+    w = message.angular_velocity
+    w.x, w.y, w.z = (float(v) for v in angular_velocity)
+    a = message.linear_acceleration
+    a.x, a.y, a.z = (float(v) for v in specific_force)
+    for field, variance in zip(('orientation_covariance', 'angular_velocity_covariance',
+                                'linear_acceleration_covariance'), variances):
+        setattr(message, field, [variance, 0.0, 0.0, 0.0, variance, 0.0, 0.0, 0.0, variance])
+    return message
+
+
+def vector3_stamped(stamp: Time, frame_id: str, values: Sequence[float]) -> Vector3Stamped:
+    """geometry_msgs/Vector3Stamped from three numbers."""
+    message = Vector3Stamped()
+    message.header.stamp = stamp
+    message.header.frame_id = frame_id
+    v = message.vector
+    v.x, v.y, v.z = (float(x) for x in values)
+    return message
+
+
+def vector3_values(message: Vector3Stamped) -> tuple[float, float, float]:
+    """The three numbers of a Vector3Stamped."""
+    v = message.vector
+    return v.x, v.y, v.z
+
+
+def rotor_joint_state(stamp: Time, velocities: Sequence[float],
+                      efforts: Sequence[float]) -> JointState:
+    """sensor_msgs/JointState for the four rotors (velocity rad/s, effort V)."""
+    message = JointState()
+    message.header.stamp = stamp
+    message.name = list(ROTOR_NAMES)
+    message.velocity = [float(v) for v in velocities]
+    message.effort = [float(v) for v in efforts]
+    return message
+
+
+def rotor_efforts(message: JointState) -> list[float]:
+    """Motor voltages from a rotor JointState, ordered rotor_1..rotor_4.
+
+    Raises ValueError (one line) for wrong names, lengths or non-finite values.
+    """
+    names = list(message.name)
+    efforts = list(message.effort)
+    if names:
+        if sorted(names) != sorted(ROTOR_NAMES) or len(names) != len(efforts):
+            raise ValueError(f'motor command names {names} with {len(efforts)} efforts: must '
+                             f'be {", ".join(ROTOR_NAMES)} with one effort each')
+        by_name = dict(zip(names, efforts))
+        efforts = [by_name[name] for name in ROTOR_NAMES]
+    elif len(efforts) != len(ROTOR_NAMES):
+        raise ValueError(f'motor command with {len(efforts)} efforts and no names: must '
+                         f'have {len(ROTOR_NAMES)} (rotor_1..rotor_4 order)')
+    if not all(math.isfinite(v) for v in efforts):
+        raise ValueError(f'motor command efforts {efforts}: must be finite volts')
+    return [float(v) for v in efforts]
+
+
+def wrench_stamped(stamp: Time, frame_id: str, thrust: float,
+                   torque: Sequence[float]) -> WrenchStamped:
+    """geometry_msgs/WrenchStamped: force.z = collective thrust, torque = body torques."""
+    message = WrenchStamped()
+    message.header.stamp = stamp
+    message.header.frame_id = frame_id
+    message.wrench.force.z = float(thrust)
+    t = message.wrench.torque
+    t.x, t.y, t.z = (float(v) for v in torque)
+    return message
+
+
+
+
+def joint_trajectory(axes: Sequence[str], times: Sequence[float],
+                     positions: Sequence[Sequence[float]],
+                     velocities: Sequence[Sequence[float]] | None = None,
+                     start_ns: int = 0):  # noqa: ANN201 - trajectory_msgs/JointTrajectory
+    """trajectory_msgs/JointTrajectory of attitude samples; stamp 0 = start on receipt."""
+    from builtin_interfaces.msg import Duration
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    message = JointTrajectory()
+    message.header.stamp = time_from_nanoseconds(start_ns)
+    message.joint_names = list(axes)
+    for index, t in enumerate(times):
+        point = JointTrajectoryPoint()
+        point.positions = [float(v) for v in positions[index]]
+        if velocities is not None:
+            point.velocities = [float(v) for v in velocities[index]]
+        total = round(t * NANOSECONDS)
+        point.time_from_start = Duration(sec=total // NANOSECONDS,
+                                         nanosec=total % NANOSECONDS)
+        message.points.append(point)
+    return message

@@ -1,0 +1,60 @@
+"""Start and stop an rclpy node the same way in every executable of the system.
+
+rclpy.init() installs SIGINT/SIGTERM handlers; spinning then ends with
+KeyboardInterrupt or ExternalShutdownException. Both are a normal stop: the
+node is given a chance to close what it holds, destroyed, and the process
+exits 0 without a traceback.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from typing import Callable, Optional, Sequence
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+
+def make_executor(kind: Optional[str] = None):  # noqa: ANN201 - rclpy has no common base
+    """Executor named by ``kind`` or $QUAD_EXECUTOR: 'events' (default) or 'single'."""
+    kind = kind or os.environ.get('QUAD_EXECUTOR', 'single')
+    if kind == 'events':
+        try:
+            from rclpy.experimental import EventsExecutor
+            return EventsExecutor()
+        except ImportError:  # pragma: no cover - older rclpy
+            return SingleThreadedExecutor()
+    if kind == 'single':
+        return SingleThreadedExecutor()
+    raise ValueError(f'QUAD_EXECUTOR = {kind!r}: must be events or single')
+
+
+def run_node(factory: Callable[[], Node], args: Optional[Sequence[str]] = None,
+             on_shutdown: Optional[Callable[[Node], None]] = None) -> int:
+    """Create the node, spin it until a signal, close it cleanly; return the exit code."""
+    rclpy.init(args=args)
+    node: Optional[Node] = None
+    code = 0
+    try:
+        try:
+            node = factory()
+        except ValueError as error:
+            # Start-up configuration errors (bad parameter, file): one line, no traceback.
+            print(f'error: {error}', file=sys.stderr)
+            return 2
+        executor = make_executor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except SystemExit as stop:
+        code = stop.code if isinstance(stop.code, int) else 0
+    finally:
+        if node is not None:
+            if on_shutdown is not None:
+                on_shutdown(node)
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

@@ -1,0 +1,27 @@
+"""Publish one message the way ``ros2 topic pub --once -w 1`` does, and report delivery."""
+
+from __future__ import annotations
+
+import time
+
+import rclpy
+from rclpy.node import Node
+from rclpy.publisher import Publisher
+
+
+def publish_when_matched(node: Node, publisher: Publisher, message: object,
+                         timeout: float, subscribers: int = 1, linger: float = 0.3) -> bool:
+    """Wait up to ``timeout`` s for ``subscribers`` matches, publish, let it drain.
+
+    Returns False (nothing published) when no subscriber appeared in time.
+    """
+    deadline = time.monotonic() + timeout
+    while publisher.get_subscription_count() < subscribers:
+        if time.monotonic() > deadline:
+            return False
+        rclpy.spin_once(node, timeout_sec=0.05)
+    publisher.publish(message)
+    end = time.monotonic() + linger
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    return True

@@ -1,0 +1,1 @@
+"""Quadrotor plant: aerodynamics, motors, rigid body, integrator and simulation loop."""

@@ -1,0 +1,394 @@
+"""ROS 2 node around :class:`quad_plant.simulation.Simulation`.
+
+Publishes what the vehicle's sensors would measure and applies the motor voltages it
+is commanded. Two time modes:
+
+* ``realtime``: a wall-clock timer advances the physics; the last command is held
+  (zero-order hold) and a failsafe takes over when commands go stale.
+* ``lockstep``: the plant owns simulated time. It publishes the state stamped
+  with simulated time (and ``/clock``), then waits for the command that answers
+  that stamp before stepping, so a run is deterministic and as fast as the
+  controller answers. A watchdog re-publishes the state when no answer comes.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+import math
+import time
+from typing import Optional
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Vector3Stamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMessage
+from sensor_msgs.msg import Imu, JointState
+
+from quad_msgs_util.conversions import (imu_message, rotor_efforts, rotor_joint_state,
+                                        stamp_nanoseconds, time_from_nanoseconds,
+                                        vector3_stamped)
+from quad_msgs_util.node_runtime import run_node
+from quad_msgs_util import topics
+from quad_plant.attitude import rotation_matrix
+from quad_plant.disturbance import DisturbanceSchedule, TorquePulse
+from quad_plant.simulation import MODES, Simulation
+from quad_plant.vehicle import default_vehicle_file, load_vehicle
+
+TIME_MODES = ('realtime', 'lockstep')
+FAILSAFES = ('hover', 'off')
+LATENCY_WINDOW = 60000
+
+
+def _descriptor(description: str, read_only: bool = False,
+                low: Optional[float] = None, high: Optional[float] = None,
+                integer: bool = False) -> ParameterDescriptor:
+    """Parameter descriptor with an optional range."""
+    descriptor = ParameterDescriptor(description=description, read_only=read_only)
+    if low is not None and high is not None:
+        if integer:
+            descriptor.integer_range = [IntegerRange(from_value=int(low), to_value=int(high),
+                                                     step=1)]
+        else:
+            descriptor.floating_point_range = [FloatingPointRange(from_value=low,
+                                                                  to_value=high)]
+    return descriptor
+
+
+class PlantNode(Node):
+    """The simulated quadrotor."""
+
+    def __init__(self) -> None:
+        super().__init__('plant')
+        declare = self.declare_parameter
+        declare('vehicle_file', '', _descriptor(
+            'vehicle YAML; empty = share/quad_plant/config/os4.yaml', read_only=True))
+        declare('mode', 'attitude', _descriptor(
+            'attitude (test stand, translation locked) or free_flight', read_only=True))
+        declare('time_mode', 'realtime', _descriptor(
+            'realtime (wall-clock timer) or lockstep (waits for each command)',
+            read_only=True))
+        declare('physics_step', 0.001, _descriptor('RK4 step [s]', True, 1e-4, 1e-2))
+        declare('publish_rate', 500.0, _descriptor(
+            'state publish (= control) rate [Hz]; 1/rate must be a multiple of physics_step',
+            True, 1.0, 2000.0))
+        declare('initial_attitude', [0.0, 0.0, 0.0], _descriptor(
+            'initial roll, pitch, yaw [rad]', read_only=True))
+        declare('max_sim_time', 0.0, _descriptor(
+            'stop stepping at this simulated time [s]; 0 = run forever', True, 0.0, 1e6))
+        declare('exit_when_done', False, _descriptor(
+            'exit the process when max_sim_time is reached', read_only=True))
+        declare('min_subscribers', 1, _descriptor(
+            'lockstep: wait for this many imu subscribers before the first step', True,
+            0, 100, integer=True))
+        declare('lockstep_timeout', 0.5, _descriptor(
+            'lockstep: re-publish the state after this wall time without an answer [s]',
+            False, 0.01, 60.0))
+        declare('command_timeout', 0.1, _descriptor(
+            'realtime: a command older than this is stale and the failsafe applies [s]',
+            False, 0.001, 60.0))
+        declare('failsafe', 'hover', _descriptor(
+            'realtime, stale command: hover (hover voltage on all motors, no torque) or off '
+            '(all motors at voltage_min)'))
+        declare('frame_id', 'base_link', _descriptor('body frame (FLU)', read_only=True))
+        declare('world_frame_id', 'odom', _descriptor('world frame (ENU)', read_only=True))
+        declare('disturbance_start', 0.0, _descriptor(
+            'torque pulse start [s]', True, 0.0, 1e6))
+        declare('disturbance_duration', 0.0, _descriptor(
+            'torque pulse duration [s]; 0 = no pulse', True, 0.0, 1e6))
+        declare('disturbance_torque', [0.0, 0.0, 0.0], _descriptor(
+            'torque pulse, body FLU [N m]', read_only=True))
+
+        get = self.get_parameter
+        self.time_mode = get('time_mode').value
+        if self.time_mode not in TIME_MODES:
+            raise ValueError(f'parameter time_mode = {self.time_mode!r}: must be one of '
+                             f'{", ".join(TIME_MODES)}')
+        mode = get('mode').value
+        if mode not in MODES:
+            raise ValueError(f'parameter mode = {mode!r}: must be one of {", ".join(MODES)}')
+        self._check_failsafe(get('failsafe').value)
+        vehicle_file = get('vehicle_file').value or default_vehicle_file()
+        self.vehicle = load_vehicle(vehicle_file)
+        self.sim = Simulation(self.vehicle, mode, get('physics_step').value,
+                              initial_attitude=list(get('initial_attitude').value))
+        period = 1.0 / get('publish_rate').value
+        self.steps_per_period = self.sim.steps_for(round(period / self.sim.physics_step)
+                                                   * self.sim.physics_step)
+        if abs(self.steps_per_period * self.sim.physics_step - period) > 1e-9:
+            raise ValueError(f'parameter publish_rate = {get("publish_rate").value}: 1/rate '
+                             f'must be a multiple of physics_step {self.sim.physics_step}')
+        if get('disturbance_duration').value > 0.0:
+            self.sim.disturbances = DisturbanceSchedule([TorquePulse(
+                get('disturbance_start').value, get('disturbance_duration').value,
+                tuple(get('disturbance_torque').value))])
+        self.max_sim_time_ns = round(get('max_sim_time').value * 1e9)
+        self.next_progress_ns = self.max_sim_time_ns // 10
+        self.exit_when_done = get('exit_when_done').value
+        self.frame_id = get('frame_id').value
+        self.world_frame_id = get('world_frame_id').value
+        self.lockstep_timeout = get('lockstep_timeout').value
+        self.command_timeout = get('command_timeout').value
+        self.failsafe = get('failsafe').value
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        qos = topics.state_qos()
+        self.imu_pub = self.create_publisher(Imu, topics.IMU, qos)
+        self.attitude_pub = self.create_publisher(Vector3Stamped, topics.ATTITUDE, qos)
+        self.rotor_pub = self.create_publisher(JointState, topics.ROTOR_SPEEDS, qos)
+        self.odom_pub = (self.create_publisher(Odometry, topics.ODOM, qos)
+                         if self.sim.free_flight else None)
+        self.clock_pub = (self.create_publisher(ClockMessage, topics.CLOCK, qos)
+                          if self.time_mode == 'lockstep' else None)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos)
+        self.create_subscription(JointState, topics.MOTOR_COMMAND, self._on_command,
+                                 topics.command_qos())
+
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.commands_received = 0
+        self.bad_commands = 0
+        self.stale_commands = 0
+        self.lockstep_timeouts = 0
+        self.failsafe_entries = 0
+        self.failsafe_active = False
+        self.done = False
+        self.last_error = ''
+        self.latencies: deque[float] = deque(maxlen=LATENCY_WINDOW)
+        self.voltages = [self.sim.hover_voltage] * 4
+        self.last_command_wall = time.monotonic()
+        self.awaiting_ns: Optional[int] = None
+        self.published_wall = 0.0
+        self.started = False
+        if self.time_mode == 'lockstep':
+            self.watchdog = self.create_timer(0.01, self._lockstep_watchdog, clock=self.steady)
+        else:
+            self.realtime_origin: Optional[float] = None
+            self.create_timer(period, self._realtime_tick)
+        self.create_timer(1.0, self._publish_diagnostics, clock=self.steady)
+        self.get_logger().info(
+            f'vehicle {self.vehicle.name} ({vehicle_file}), mode {mode}, {self.time_mode}, '
+            f'physics {self.sim.physics_step * 1e3:g} ms, publish {1.0 / period:g} Hz, '
+            f'hover {self.vehicle.hover_rotor_speed:.1f} rad/s at {self.sim.hover_voltage:.3f} V')
+
+    # -- parameters -------------------------------------------------------------------
+    @staticmethod
+    def _check_failsafe(value: str) -> None:
+        """Reject unknown failsafe names."""
+        if value not in FAILSAFES:
+            raise ValueError(f'parameter failsafe = {value!r}: must be one of '
+                             f'{", ".join(FAILSAFES)}')
+
+    def _on_set_parameters(self, parameters: list) -> SetParametersResult:
+        """Validate run-time changes; a rejected value keeps the old one."""
+        for parameter in parameters:
+            if parameter.name == 'failsafe':
+                if parameter.value not in FAILSAFES:
+                    return SetParametersResult(
+                        successful=False,
+                        reason=f'failsafe = {parameter.value!r}: must be one of '
+                               f'{", ".join(FAILSAFES)}')
+        for parameter in parameters:
+            if parameter.name == 'failsafe':
+                self.failsafe = parameter.value
+            elif parameter.name == 'command_timeout':
+                self.command_timeout = parameter.value
+            elif parameter.name == 'lockstep_timeout':
+                self.lockstep_timeout = parameter.value
+        return SetParametersResult(successful=True)
+
+    # -- publishing -------------------------------------------------------------------
+    def _publish_state(self, stamp_ns: int) -> None:
+        """Publish every sensor topic with one stamp."""
+        snapshot = self.sim.snapshot()
+        stamp = time_from_nanoseconds(stamp_ns)
+        if self.clock_pub is not None:
+            self.clock_pub.publish(ClockMessage(clock=stamp))
+        self.imu_pub.publish(imu_message(stamp, self.frame_id, snapshot.orientation,
+                                         snapshot.angular_velocity, snapshot.specific_force))
+        self.attitude_pub.publish(vector3_stamped(
+            stamp, self.frame_id, (snapshot.roll, snapshot.pitch, snapshot.yaw)))
+        self.rotor_pub.publish(rotor_joint_state(stamp, snapshot.rotor_speeds,
+                                                 snapshot.voltages))
+        if self.odom_pub is not None:
+            odom = Odometry()
+            odom.header.stamp = stamp
+            odom.header.frame_id = self.world_frame_id
+            odom.child_frame_id = self.frame_id
+            pose = odom.pose.pose
+            pose.position.x, pose.position.y, pose.position.z = snapshot.position
+            o = pose.orientation
+            o.x, o.y, o.z, o.w = snapshot.orientation
+            rot = rotation_matrix(snapshot.roll, snapshot.pitch, snapshot.yaw)
+            vx, vy, vz = snapshot.velocity
+            body = [rot[0][i] * vx + rot[1][i] * vy + rot[2][i] * vz for i in range(3)]
+            twist = odom.twist.twist
+            twist.linear.x, twist.linear.y, twist.linear.z = body
+            twist.angular.x, twist.angular.y, twist.angular.z = snapshot.angular_velocity
+            self.odom_pub.publish(odom)
+
+    def _finished(self) -> bool:
+        """True once max_sim_time is reached; stops the plant (and the process if asked)."""
+        if self.max_sim_time_ns and self.sim.time_ns >= self.next_progress_ns:
+            self.get_logger().info(f'sim time {self.sim.time:.3f} s of '
+                                   f'{self.max_sim_time_ns * 1e-9:g} s')
+            self.next_progress_ns += self.max_sim_time_ns // 10
+        if self.max_sim_time_ns and self.sim.time_ns >= self.max_sim_time_ns:
+            if not self.done:
+                self.done = True
+                self.get_logger().info(f'reached max_sim_time {self.sim.time:g} s after '
+                                       f'{self.commands_received} commands')
+                if self.exit_when_done:
+                    raise SystemExit(0)
+            return True
+        return False
+
+    # -- lockstep ---------------------------------------------------------------------
+    def _lockstep_publish(self) -> None:
+        """Publish the current state and wait for its answer."""
+        self.awaiting_ns = self.sim.time_ns
+        self.published_wall = time.monotonic()
+        self._publish_state(self.awaiting_ns)
+
+    def _lockstep_watchdog(self) -> None:
+        """Start when subscribers are there; re-publish a state nobody answered."""
+        if self.done:
+            return
+        if not self.started:
+            wanted = self.get_parameter('min_subscribers').value
+            if self.imu_pub.get_subscription_count() >= wanted:
+                self.started = True
+                self._lockstep_publish()
+            return
+        if time.monotonic() - self.published_wall > self.lockstep_timeout:
+            self.lockstep_timeouts += 1
+            self.last_error = (f'no command for the state at t={self.sim.time:.3f} s '
+                               f'within {self.lockstep_timeout:g} s; re-published')
+            self.get_logger().warning(self.last_error, throttle_duration_sec=5.0)
+            self._lockstep_publish()
+
+    # -- realtime ---------------------------------------------------------------------
+    def _realtime_tick(self) -> None:
+        """Catch simulated time up with the wall clock and publish."""
+        if self._finished():
+            return
+        now = time.monotonic()
+        if self.realtime_origin is None:
+            self.realtime_origin = now
+        due = int((now - self.realtime_origin) / self.sim.physics_step) - self.sim.steps
+        stale = now - self.last_command_wall > self.command_timeout
+        if stale and not self.failsafe_active:
+            self.failsafe_active = True
+            self.failsafe_entries += 1
+            self.last_error = (f'no motor command for {now - self.last_command_wall:.3f} s '
+                               f'(> command_timeout {self.command_timeout:g} s): failsafe '
+                               f'{self.failsafe}')
+            self.get_logger().warning(self.last_error)
+        elif not stale and self.failsafe_active:
+            self.failsafe_active = False
+            self.get_logger().info('motor commands are back: failsafe released')
+        voltages = self._failsafe_voltages() if self.failsafe_active else self.voltages
+        if due > 0:
+            self.sim.advance_steps(voltages, min(due, 10 * self.steps_per_period))
+        self._publish_state(self.get_clock().now().nanoseconds)
+
+    def _failsafe_voltages(self) -> list[float]:
+        """Voltages of the documented safe behaviour."""
+        if self.failsafe == 'hover':
+            return [self.sim.hover_voltage] * 4
+        return [self.vehicle.motor.voltage_min] * 4
+
+    # -- commands ---------------------------------------------------------------------
+    def _on_command(self, message: JointState) -> None:
+        """Take a motor command; in lockstep, step when it answers the awaited state."""
+        try:
+            voltages = rotor_efforts(message)
+        except ValueError as error:
+            self.bad_commands += 1
+            self.last_error = f'rejected motor command: {error}'
+            self.get_logger().warning(self.last_error, throttle_duration_sec=2.0)
+            return
+        stamp_ns = stamp_nanoseconds(message.header.stamp)
+        self.commands_received += 1
+        if self.time_mode == 'realtime':
+            self.voltages = voltages
+            self.last_command_wall = time.monotonic()
+            now_ns = self.get_clock().now().nanoseconds
+            if stamp_ns > 0:
+                self.latencies.append((now_ns - stamp_ns) * 1e-9)
+            return
+        if self.awaiting_ns is None or stamp_ns != self.awaiting_ns or self.done:
+            self.stale_commands += 1
+            return
+        self.latencies.append(time.monotonic() - self.published_wall)
+        self.voltages = voltages
+        self.awaiting_ns = None
+        self.sim.advance_steps(voltages, self.steps_per_period)
+        if self._finished():
+            self._publish_state(self.sim.time_ns)
+            return
+        self._lockstep_publish()
+
+    # -- diagnostics ------------------------------------------------------------------
+    def latency_percentiles(self) -> tuple[float, float, float]:
+        """p50, p99 and max of the recent command latencies [s]."""
+        if not self.latencies:
+            return math.nan, math.nan, math.nan
+        ordered = sorted(self.latencies)
+        count = len(ordered)
+        return (ordered[count // 2], ordered[min(count - 1, int(0.99 * count))], ordered[-1])
+
+    def _publish_diagnostics(self) -> None:
+        """Publish status, counters and faults on /diagnostics."""
+        status = DiagnosticStatus()
+        status.name = f'{self.get_fully_qualified_name()}: plant'
+        status.hardware_id = self.vehicle.name
+        faults = self.failsafe_active or (
+            self.time_mode == 'lockstep' and self.started and not self.done
+            and time.monotonic() - self.published_wall > self.lockstep_timeout)
+        status.level = DiagnosticStatus.WARN if faults else DiagnosticStatus.OK
+        if self.failsafe_active:
+            status.message = f'failsafe {self.failsafe}: motor commands stale'
+        elif faults:
+            status.message = 'lockstep: waiting for a command'
+        elif self.done:
+            status.message = 'finished (max_sim_time reached)'
+        else:
+            status.message = 'running' if self.commands_received else 'waiting for commands'
+        p50, p99, worst = self.latency_percentiles()
+        values = {
+            'sim_time': f'{self.sim.time:.6f}', 'time_mode': self.time_mode,
+            'commands_received': str(self.commands_received),
+            'bad_commands': str(self.bad_commands),
+            'stale_commands': str(self.stale_commands),
+            'lockstep_timeouts': str(self.lockstep_timeouts),
+            'failsafe_entries': str(self.failsafe_entries),
+            'latency_p50_ms': f'{p50 * 1e3:.3f}', 'latency_p99_ms': f'{p99 * 1e3:.3f}',
+            'latency_max_ms': f'{worst * 1e3:.3f}', 'last_error': self.last_error,
+        }
+        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        array.status = [status]
+        self.diagnostics_pub.publish(array)
+
+    def summary(self) -> str:
+        """One line for the log at shutdown."""
+        p50, p99, worst = self.latency_percentiles()
+        return (f'plant stopped at t={self.sim.time:.3f} s: {self.commands_received} commands, '
+                f'{self.bad_commands} bad, {self.stale_commands} stale, '
+                f'{self.lockstep_timeouts} lockstep timeouts, {self.failsafe_entries} '
+                f'failsafe entries; latency p50 {p50 * 1e3:.3f} ms p99 {p99 * 1e3:.3f} ms '
+                f'max {worst * 1e3:.3f} ms')
+
+
+def main(args: Optional[list] = None) -> int:
+    """Entry point of ``ros2 run quad_plant plant_node``."""
+    return run_node(PlantNode, args, on_shutdown=lambda node: node.get_logger().info(
+        node.summary()))
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
