@@ -7,6 +7,7 @@
   <maintainer email="maintainers@quad-attitude.dev">Quad Attitude Maintainers</maintainer>
   <license>Apache-2.0</license>
   <depend>quad_plant</depend>
+  <depend>quad_msgs_util</depend>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>

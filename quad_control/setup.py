@@ -46,6 +46,7 @@ setup(
             'controller_node = quad_control.controller_node:main',
             'setpoint = quad_control.setpoint_cli:main',
             'trajectory = quad_control.trajectory_cli:main',
+            'run_scenario = quad_control.run_scenario_cli:main',
         ],
     },
 )

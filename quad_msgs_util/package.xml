@@ -6,8 +6,6 @@
   <description>Message conversions, topic/QoS table, bag recorder, bag analysis (metrics, figures, report), scenarios and the scenario runner.</description>
   <maintainer email="maintainers@quad-attitude.dev">Quad Attitude Maintainers</maintainer>
   <license>Apache-2.0</license>
-  <depend>quad_plant</depend>
-  <depend>quad_control</depend>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>

@@ -45,7 +45,6 @@ setup(
         'console_scripts': [
             'record = quad_msgs_util.record_cli:main',
             'analyze = quad_msgs_util.analyze_cli:main',
-            'run_scenario = quad_msgs_util.run_scenario_cli:main',
         ],
     },
 )

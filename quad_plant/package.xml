@@ -6,6 +6,7 @@
   <description>Quadrotor plant: vehicle parameters, BEMT aerodynamics, motor model, rigid-body attitude dynamics, RK4 integration, the Simulation loop and the plant node.</description>
   <maintainer email="maintainers@quad-attitude.dev">Quad Attitude Maintainers</maintainer>
   <license>Apache-2.0</license>
+  <exec_depend>quad_msgs_util</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>

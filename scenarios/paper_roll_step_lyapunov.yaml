@@ -7,4 +7,4 @@ gains: [0.05, 0.05, 0.5]
 duration: 30.0
 setpoint_deg: [20.0, 0.0, 0.0]
 analysis: {kind: step}
-paper: {overshoot_percent: 17.0, settling_time_s: 23.0}
+paper: {step.roll.overshoot_pct: 17.0, step.roll.settling_time: 23.0}

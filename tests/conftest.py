@@ -73,7 +73,8 @@ def _install_paths(env):
 # subprocesses through os.environ, and to this process through sys.path.
 _install_paths(os.environ)
 for _pkg in PACKAGES:
-    if importlib.util.find_spec(_pkg) is None:
+    _spec = importlib.util.find_spec(_pkg)
+    if _spec is None or _spec.origin is None:  # absent, or only the source folder (namespace)
         _built = os.path.join(REPO_ROOT, 'build', _pkg)
         sys.path.insert(0, _built if os.path.isdir(_built) else os.path.join(REPO_ROOT, _pkg))
 

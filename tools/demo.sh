@@ -8,4 +8,4 @@ cd "$ROOT"
 source tools/env.sh
 OUT="${OUT:-out}"
 mkdir -p "$OUT"
-exec install/quad_msgs_util/lib/quad_msgs_util/run_scenario --all-paper --out "$OUT" "$@"
+exec install/quad_control/lib/quad_control/run_scenario --paper --out "$OUT" "$@"

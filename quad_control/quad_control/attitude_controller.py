@@ -81,8 +81,14 @@ class AttitudeController:
             raise ValueError(f'controller = {law!r}: must be one of {", ".join(LAWS)}')
         if law == self.law_name:
             return
-        self._previous_law = self.law_name if self.blend_time > 0.0 else None
-        self._switch_time = now
+        elapsed = now - self._switch_time
+        if self._previous_law == law and 0.0 <= elapsed < self.blend_time:
+            # Switching back mid-blend: continue from the torque actually applied.
+            self._switch_time = now - (1.0 - elapsed / self.blend_time) * self.blend_time
+            self._previous_law = self.law_name
+        else:
+            self._previous_law = self.law_name if self.blend_time > 0.0 else None
+            self._switch_time = now
         self.law_name = law
         self._last_lyapunov = None
 

@@ -123,6 +123,7 @@ class ControllerNode(Node):
         self.rejected = {'imu': 0, 'setpoint': 0, 'trajectory': 0}
         self.clamped_setpoints = 0
         self.saturated_updates = 0
+        self.saturated = False
         self.stale = False
         self.stale_entries = 0
         self.last_state_wall = 0.0
@@ -242,6 +243,7 @@ class ControllerNode(Node):
         output = self.controller.update(state, reference)
         self.updates += 1
         self.saturated_updates += output.saturated
+        self.saturated = output.saturated
         stamp = message.header.stamp
         self.command_pub.publish(rotor_joint_state(stamp, output.rotor_speeds,
                                                    output.voltages))
@@ -277,6 +279,7 @@ class ControllerNode(Node):
             status.level = DiagnosticStatus.OK
             status.message = f'{self.controller.law_name}: running'
         values = {'controller': self.controller.law_name, 'updates': str(self.updates),
+                  'saturated': 'true' if self.saturated else 'false',
                   'saturated_updates': str(self.saturated_updates),
                   'clamped_setpoints': str(self.clamped_setpoints),
                   'stale_entries': str(self.stale_entries), 'last_error': self.last_error}

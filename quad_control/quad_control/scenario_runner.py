@@ -260,8 +260,14 @@ class ScenarioRun:
 
 
 def progress_bar(fraction: float, elapsed: float) -> None:
-    """A one-line progress display on stderr."""
-    filled = int(30 * fraction)
-    sys.stderr.write(f'\r  [{"#" * filled}{"." * (30 - filled)}] {100 * fraction:5.1f} % '
-                     f'{elapsed:6.1f} s wall')
-    sys.stderr.flush()
+    """Progress on stderr: a redrawn bar on a terminal, a line per quarter in a log."""
+    if sys.stderr.isatty():
+        filled = int(30 * fraction)
+        sys.stderr.write(f'\r  [{"#" * filled}{"." * (30 - filled)}] {100 * fraction:5.1f} % '
+                         f'{elapsed:6.1f} s wall')
+        sys.stderr.flush()
+        return
+    quarter = int(4 * fraction + 1e-9)
+    if quarter > getattr(progress_bar, 'last_quarter', -1):
+        progress_bar.last_quarter = quarter  # type: ignore[attr-defined]
+        sys.stderr.write(f'  {100 * fraction:5.1f} % after {elapsed:.1f} s wall\n')

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 
-import rclpy
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 
@@ -15,13 +15,19 @@ def publish_when_matched(node: Node, publisher: Publisher, message: object,
 
     Returns False (nothing published) when no subscriber appeared in time.
     """
-    deadline = time.monotonic() + timeout
-    while publisher.get_subscription_count() < subscribers:
-        if time.monotonic() > deadline:
-            return False
-        rclpy.spin_once(node, timeout_sec=0.05)
-    publisher.publish(message)
-    end = time.monotonic() + linger
-    while time.monotonic() < end:
-        rclpy.spin_once(node, timeout_sec=0.05)
-    return True
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    try:
+        deadline = time.monotonic() + timeout
+        while publisher.get_subscription_count() < subscribers:
+            if time.monotonic() > deadline:
+                return False
+            executor.spin_once(timeout_sec=0.05)
+        publisher.publish(message)
+        end = time.monotonic() + linger
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+        return True
+    finally:
+        executor.remove_node(node)
+        executor.shutdown()

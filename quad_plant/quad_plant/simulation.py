@@ -66,6 +66,8 @@ class Simulation:
         self.mode = mode
         self.physics_step = physics_step
         self.free_flight = mode == 'free_flight'
+        # Only blade element momentum theory makes b and d depend on the inflow.
+        self.inflow_dependent = self.free_flight and vehicle.thrust_model == 'bemt'
         self._derivative = make_derivative(vehicle, self.free_flight)
         self._b = vehicle.thrust_coefficient
         self._d = vehicle.drag_coefficient
@@ -114,7 +116,7 @@ class Simulation:
         self._voltages = held
         derivative, dt = self._derivative, self.physics_step
         for _ in range(count):
-            if self.free_flight:
+            if self.inflow_dependent:
                 self._update_rotor_factors()
             if self.disturbances.pulses:
                 self.disturbance = self.disturbances.torque_at(self.time)

@@ -72,21 +72,22 @@ def _number(data: Mapping[str, Any], key: str, where: str, path: str,
             maximum: float | None = None) -> float:
     """Fetch a finite number from a mapping and check its range."""
     full = f'{where}.{key}' if where else key
-    if key not in data:
-        raise VehicleFileError(f'{path}: missing key {full}')
-    value = data[key]
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise VehicleFileError(f'{path}: {full} = {value!r}: must be a number')
-    value = float(value)
-    if not math.isfinite(value):
-        raise VehicleFileError(f'{path}: {full} = {value}: must be finite')
+    bounds = []
     if minimum is not None:
-        if strictly and value <= minimum:
-            raise VehicleFileError(f'{path}: {full} = {value}: must be > {minimum}')
-        if not strictly and value < minimum:
-            raise VehicleFileError(f'{path}: {full} = {value}: must be >= {minimum}')
-    if maximum is not None and value > maximum:
-        raise VehicleFileError(f'{path}: {full} = {value}: must be <= {maximum}')
+        bounds.append(f'{">" if strictly else ">="} {minimum}')
+    if maximum is not None:
+        bounds.append(f'<= {maximum}')
+    allowed = f'a finite number {" and ".join(bounds)}'.rstrip()
+    if key not in data:
+        raise VehicleFileError(f'{path}: missing key {full}: must be {allowed}')
+    value = data[key]
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not math.isfinite(value):
+        raise VehicleFileError(f'{path}: {full} = {value!r}: must be {allowed}')
+    value = float(value)
+    too_low = minimum is not None and (value <= minimum if strictly else value < minimum)
+    if too_low or (maximum is not None and value > maximum):
+        raise VehicleFileError(f'{path}: {full} = {value}: must be {allowed}')
     return value
 
 

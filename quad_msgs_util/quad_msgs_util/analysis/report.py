@@ -27,7 +27,7 @@ from quad_msgs_util.analysis.effort_metrics import (
 )
 from quad_msgs_util.analysis.figures import reference_series, write_figures
 from quad_msgs_util.analysis.lyapunov_check import lyapunov_check
-from quad_msgs_util.analysis.step_metrics import detect_steps, step_metrics
+from quad_msgs_util.analysis.step_metrics import detect_steps, initial_step, step_metrics
 from quad_msgs_util.analysis.tracking_metrics import tracking_metrics
 
 MODES = ('auto', 'step', 'tracking')
@@ -130,9 +130,13 @@ def analyze_series(
             if axref is None:
                 continue
             tr, r = axref
-            steps = detect_steps(tr, r, min_step) if ref.msgtype.endswith('Stamped') else []
-            step_times[axis] = [s.t for s in steps]
             y = att['value'][:, j]
+            steps = detect_steps(tr, r, min_step) if ref.msgtype.endswith('Stamped') else []
+            start = (initial_step(ta, y, tr, r, min_step)
+                     if ref.msgtype.endswith('Stamped') else None)
+            if start is not None:
+                steps.insert(0, start)
+            step_times[axis] = [s.t for s in steps]
             if steps and mode in ('auto', 'step'):
                 res = step_metrics(ta, y, tr, r, axis=axis, min_step=min_step, band=band)
                 first = asdict(res[0])

@@ -88,6 +88,26 @@ def detect_steps(
     return steps
 
 
+def initial_step(t: np.ndarray, y: np.ndarray, t_ref: np.ndarray, r: np.ndarray,
+                 min_step: float = 1e-3) -> Step | None:
+    """
+    The step a run starts with: the response at the first reference sample is off the reference.
+
+    A scenario that sets the reference before the first state (a step at t = 0) has no jump
+    inside the reference series; the step is then from the initial attitude to the first
+    reference value.
+    """
+    t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+    t_ref, r = np.asarray(t_ref, dtype=float), np.asarray(r, dtype=float)
+    ok = np.isfinite(y)
+    if not len(r) or not ok.any() or not (t[ok][0] <= t_ref[0] + 1e-9):
+        return None
+    y0 = float(np.interp(t_ref[0], t[ok], y[ok]))
+    if abs(r[0] - y0) < min_step:
+        return None
+    return Step(0, float(t_ref[0]), y0, float(r[0]))
+
+
 def _crossing(t: np.ndarray, s: np.ndarray, level: float, start: int = 0) -> float | None:
     """First time at or after index ``start`` where ``s`` reaches ``level`` (s rising)."""
     idx = np.flatnonzero(s[start:] >= level)
@@ -172,9 +192,14 @@ def step_metrics(
     """
     Find the steps of reference ``r(t_ref)`` and return the metrics of ``y(t)`` for each.
 
-    An axis without a step gives an empty list. Each window ends at the next step.
+    A response that starts off its first reference value counts as a step at that instant
+    (see :func:`initial_step`). An axis without a step gives an empty list. Each window
+    ends at the next step.
     """
     steps = detect_steps(t_ref, r, min_step)
+    start = initial_step(t, y, t_ref, r, min_step)
+    if start is not None:
+        steps.insert(0, start)
     out = []
     for i, st in enumerate(steps):
         t_end = steps[i + 1].t if i + 1 < len(steps) else None

@@ -1,0 +1,338 @@
+"""
+Helpers of the node integration tests: installed executables as processes, and a probe node.
+
+- :class:`RosProcess` starts an executable in its own process group (its own session), reads
+  its stdout and stderr on threads (so a chatty node never blocks on a full pipe), lets a test
+  wait for a line, signal it, and always ends it: SIGINT, then SIGTERM, then SIGKILL of the
+  whole group.
+- :class:`Launcher` (the ``launcher`` fixture) starts processes for one test and stops every one
+  of them when the test ends, passed or failed.
+- :class:`Probe` (the ``probe`` fixture) is an rclpy node in the test process, in its own
+  rclpy Context on the test's ROS_DOMAIN_ID, that records messages and spins until a condition
+  holds (event-driven waits with a timeout, no fixed sleeps).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import threading
+import time
+from typing import Any, Callable, Optional, Pattern, Sequence, Union
+
+import pytest
+
+STOP_TIMEOUT = 10.0
+
+
+def reliable_qos(depth: int = 10000) -> Any:
+    """Reliable, volatile, keep-last ``depth``: a recorder that loses nothing."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+def topic_pub_qos() -> Any:
+    """The QoS of ``ros2 topic pub`` (default): reliable, volatile, keep last 10."""
+    return reliable_qos(10)
+
+
+def sensor_data_qos() -> Any:
+    """rclpy's sensor-data profile: best effort, volatile, keep last 5."""
+    from rclpy.qos import qos_profile_sensor_data
+    return qos_profile_sensor_data
+
+
+class RosProcess:
+    """One executable started as a user would, with its output captured line by line."""
+
+    def __init__(self, name: str, argv: Sequence[str], env: dict[str, str]) -> None:
+        assert env.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'LOCALHOST', 'not isolated'
+        assert env.get('ROS_DOMAIN_ID'), 'no ROS_DOMAIN_ID'
+        self.name = name
+        self.argv = list(argv)
+        self.lines: list[tuple[str, str]] = []  # (stream, line) in arrival order
+        self._cond = threading.Condition()
+        self.proc = subprocess.Popen(
+            self.argv, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE, text=True, bufsize=1, start_new_session=True)
+        self._threads = [threading.Thread(target=self._read, args=(stream, label), daemon=True)
+                         for stream, label in ((self.proc.stdout, 'out'),
+                                               (self.proc.stderr, 'err'))]
+        for thread in self._threads:
+            thread.start()
+
+    def _read(self, stream: Any, label: str) -> None:
+        for line in stream:
+            with self._cond:
+                self.lines.append((label, line.rstrip('\n')))
+                self._cond.notify_all()
+        with self._cond:
+            self._cond.notify_all()
+
+    # -- output ---------------------------------------------------------------------------
+    def text(self, stream: Optional[str] = None) -> str:
+        """Everything read so far (one stream, or both interleaved)."""
+        with self._cond:
+            return '\n'.join(line for label, line in self.lines
+                             if stream is None or label == stream)
+
+    @property
+    def stdout(self) -> str:
+        """Standard output read so far."""
+        return self.text('out')
+
+    @property
+    def stderr(self) -> str:
+        """Standard error read so far."""
+        return self.text('err')
+
+    def describe(self) -> str:
+        """Name, command line, exit code and output, for assertion messages."""
+        return (f'--- {self.name}: {" ".join(self.argv)} (exit {self.proc.poll()})\n'
+                f'{self.text()}')
+
+    def find(self, pattern: Union[str, Pattern[str]]) -> list[str]:
+        """Output lines matching the regular expression ``pattern``."""
+        regex = re.compile(pattern) if isinstance(pattern, str) else pattern
+        with self._cond:
+            return [line for _, line in self.lines if regex.search(line)]
+
+    def wait_for_line(self, pattern: Union[str, Pattern[str]], timeout: float,
+                      start: int = 0, spin: Optional[Callable[[], None]] = None) -> str:
+        """
+        Wait until a line (from index ``start`` on) matches ``pattern``; return it.
+
+        ``spin`` (e.g. a probe's spin_once) is called while waiting so the test's own node
+        keeps serving DDS. Fails the test on timeout or when the process exits first.
+        """
+        regex = re.compile(pattern) if isinstance(pattern, str) else pattern
+        deadline = time.monotonic() + timeout
+        index = start
+        while True:
+            with self._cond:
+                while index < len(self.lines):
+                    line = self.lines[index][1]
+                    index += 1
+                    if regex.search(line):
+                        return line
+                exited = self.proc.poll() is not None and not any(
+                    t.is_alive() for t in self._threads)
+                if not exited and spin is None:
+                    self._cond.wait(timeout=min(0.1, max(0.0, deadline - time.monotonic())))
+            if exited and index >= len(self.lines):
+                pytest.fail(f'{self.name} exited before printing /{regex.pattern}/\n'
+                            f'{self.describe()}')
+            if time.monotonic() > deadline:
+                pytest.fail(f'{self.name}: no line /{regex.pattern}/ within {timeout:g} s\n'
+                            f'{self.describe()}')
+            if spin is not None:
+                spin()
+
+    def mark(self) -> int:
+        """Index of the next line to be read (for ``wait_for_line(start=...)``)."""
+        with self._cond:
+            return len(self.lines)
+
+    # -- life cycle -----------------------------------------------------------------------
+    def running(self) -> bool:
+        """True while the process has not exited."""
+        return self.proc.poll() is None
+
+    def send_signal(self, sig: int) -> None:
+        """Send ``sig`` to the process itself (as Ctrl-C or `kill` would)."""
+        if self.running():
+            self.proc.send_signal(sig)
+
+    def wait(self, timeout: float) -> int:
+        """Wait for the exit (fails the test on timeout, after killing the group)."""
+        try:
+            code = self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.kill()
+            pytest.fail(f'{self.name} did not exit within {timeout:g} s\n{self.describe()}')
+        self._join()
+        return code
+
+    def _join(self) -> None:
+        for thread in self._threads:
+            thread.join(timeout=5.0)
+
+    def kill(self) -> None:
+        """SIGKILL the whole process group (the process and anything it started)."""
+        try:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+        try:
+            self.proc.wait(timeout=5.0)
+        except subprocess.TimeoutExpired:  # pragma: no cover - a zombie we cannot reap
+            pass
+        self._join()
+
+    def stop(self, timeout: float = STOP_TIMEOUT) -> Optional[int]:
+        """End the process: SIGINT, then SIGTERM, then SIGKILL of its group. Return its code."""
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            if not self.running():
+                break
+            self.proc.send_signal(sig)
+            try:
+                self.proc.wait(timeout=timeout / 2)
+            except subprocess.TimeoutExpired:
+                continue
+        # Anything left in the group (the process itself or a child) is killed.
+        try:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+        try:
+            self.proc.wait(timeout=5.0)
+        except subprocess.TimeoutExpired:  # pragma: no cover
+            pass
+        self._join()
+        for stream in (self.proc.stdout, self.proc.stderr):
+            if stream is not None:
+                stream.close()
+        return self.proc.returncode
+
+
+class Launcher:
+    """Starts a test's processes; :meth:`stop_all` ends every one (the fixture calls it)."""
+
+    def __init__(self, env: dict[str, str]) -> None:
+        self.env = env
+        self.processes: list[RosProcess] = []
+
+    def start(self, name: str, argv: Sequence[str],
+              env: Optional[dict[str, str]] = None) -> RosProcess:
+        """Start ``argv`` with the test's ROS environment (or ``env``)."""
+        process = RosProcess(name, argv, dict(env or self.env))
+        self.processes.append(process)
+        return process
+
+    def run(self, name: str, argv: Sequence[str], timeout: float,
+            spin: Optional[Callable[[], None]] = None) -> RosProcess:
+        """Start ``argv`` and wait for it to exit (spinning ``spin`` meanwhile)."""
+        process = self.start(name, argv)
+        deadline = time.monotonic() + timeout
+        while process.running():
+            if time.monotonic() > deadline:
+                process.kill()
+                pytest.fail(f'{name} did not exit within {timeout:g} s\n{process.describe()}')
+            if spin is not None:
+                spin()
+            else:
+                time.sleep(0.02)
+        process.wait(5.0)
+        return process
+
+    def describe(self) -> str:
+        """Output of every process, for assertion messages."""
+        return '\n'.join(p.describe() for p in self.processes)
+
+    def stop_all(self) -> None:
+        """Stop every process started, last first."""
+        for process in reversed(self.processes):
+            process.stop()
+
+
+class Probe:
+    """A test-side rclpy node on the test's domain, in a Context of its own."""
+
+    def __init__(self, domain_id: int, name: str = 'probe') -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        self.rclpy = rclpy
+        self.context = rclpy.context.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def record(self, msg_type: Any, topic: str, qos: Any = None,
+               callback: Optional[Callable[[Any], None]] = None) -> list[Any]:
+        """Subscribe ``topic`` (reliable, deep history by default); return the list it fills."""
+        messages: list[Any] = []
+
+        def on_message(message: Any) -> None:
+            messages.append(message)
+            if callback is not None:
+                callback(message)
+
+        self.node.create_subscription(msg_type, topic, on_message,
+                                      reliable_qos() if qos is None else qos)
+        return messages
+
+    def spin_once(self, timeout: float = 0.02) -> None:
+        """Serve one callback (or wait up to ``timeout``)."""
+        self.executor.spin_once(timeout_sec=timeout)
+
+    def spin_until(self, condition: Callable[[], bool], timeout: float, what: str,
+                   details: Optional[Callable[[], str]] = None) -> float:
+        """Spin until ``condition()``; return the seconds it took; fail after ``timeout``."""
+        start = time.monotonic()
+        deadline = start + timeout
+        while not condition():
+            if time.monotonic() > deadline:
+                pytest.fail(f'timed out after {timeout:g} s waiting for {what}\n'
+                            f'{details() if details else ""}')
+            self.executor.spin_once(timeout_sec=0.02)
+        return time.monotonic() - start
+
+    def spin_for(self, seconds: float) -> None:
+        """Keep serving callbacks for ``seconds`` (short drains only)."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def publish_when_matched(self, publisher: Any, message: Any, timeout: float,
+                             subscribers: int = 1, settle: float = 0.2,
+                             details: Optional[Callable[[], str]] = None) -> None:
+        """
+        Publish once, the way ``ros2 topic pub --once -w N`` does.
+
+        Waits for ``subscribers`` matched subscriptions, then ``settle`` seconds so that the
+        subscriber's side of the discovery (it matching our writer) has completed too.
+        """
+        self.spin_until(lambda: publisher.get_subscription_count() >= subscribers, timeout,
+                        f'{subscribers} subscriber(s) on {publisher.topic_name}', details)
+        self.spin_for(settle)
+        publisher.publish(message)
+        self.spin_for(0.05)
+
+    def now_ns(self) -> int:
+        """The probe node's ROS time [ns]."""
+        return self.node.get_clock().now().nanoseconds
+
+    def close(self) -> None:
+        """Destroy the node and shut the context down."""
+        try:
+            self.executor.shutdown(timeout_sec=1.0)
+            self.node.destroy_node()
+        finally:
+            self.rclpy.try_shutdown(context=self.context)
+
+
+@pytest.fixture
+def launcher(ros_env: dict[str, str]) -> Any:
+    """A :class:`Launcher` on the test's ROS environment; stops everything afterwards."""
+    launch = Launcher(ros_env)
+    try:
+        yield launch
+    finally:
+        launch.stop_all()
+
+
+@pytest.fixture
+def probe(ros_env: dict[str, str], monkeypatch: pytest.MonkeyPatch) -> Any:
+    """A :class:`Probe` on the test's domain (ROS_DOMAIN_ID also set for this process)."""
+    monkeypatch.setenv('ROS_DOMAIN_ID', ros_env['ROS_DOMAIN_ID'])
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    node = Probe(int(ros_env['ROS_DOMAIN_ID']))
+    try:
+        yield node
+    finally:
+        node.close()
