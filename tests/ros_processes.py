@@ -25,6 +25,7 @@ from typing import Any, Callable, Optional, Pattern, Sequence, Union
 import pytest
 
 STOP_TIMEOUT = 10.0
+CHECK_PERIOD = 0.02  # s between evaluations of a spin_until condition
 
 
 def reliable_qos(depth: int = 10000) -> Any:
@@ -102,12 +103,14 @@ class RosProcess:
             return [line for _, line in self.lines if regex.search(line)]
 
     def wait_for_line(self, pattern: Union[str, Pattern[str]], timeout: float,
-                      start: int = 0, spin: Optional[Callable[[], None]] = None) -> str:
+                      start: int = 0, spin: Optional[Callable[[], None]] = None,
+                      hint: str = '') -> str:
         """
         Wait until a line (from index ``start`` on) matches ``pattern``; return it.
 
         ``spin`` (e.g. a probe's spin_once) is called while waiting so the test's own node
-        keeps serving DDS. Fails the test on timeout or when the process exits first.
+        keeps serving DDS. Fails the test on timeout (with ``hint``) or when the process
+        exits first.
         """
         regex = re.compile(pattern) if isinstance(pattern, str) else pattern
         deadline = time.monotonic() + timeout
@@ -128,7 +131,7 @@ class RosProcess:
                             f'{self.describe()}')
             if time.monotonic() > deadline:
                 pytest.fail(f'{self.name}: no line /{regex.pattern}/ within {timeout:g} s\n'
-                            f'{self.describe()}')
+                            f'{hint}{chr(10) if hint else ""}{self.describe()}')
             if spin is not None:
                 spin()
 
@@ -253,16 +256,21 @@ class Probe:
         self.executor.add_node(self.node)
 
     def record(self, msg_type: Any, topic: str, qos: Any = None,
-               callback: Optional[Callable[[Any], None]] = None) -> list[Any]:
-        """Subscribe ``topic`` (reliable, deep history by default); return the list it fills."""
+               convert: Optional[Callable[[Any], Any]] = None) -> list[Any]:
+        """
+        Subscribe ``topic`` (reliable, deep history by default); return the list it fills.
+
+        ``convert`` turns each message into what is stored (cheap tuples keep the probe fast
+        enough for 500 Hz streams on a loaded machine).
+        """
         messages: list[Any] = []
-
-        def on_message(message: Any) -> None:
-            messages.append(message)
-            if callback is not None:
-                callback(message)
-
-        self.node.create_subscription(msg_type, topic, on_message,
+        append = messages.append
+        if convert is None:
+            callback = append
+        else:
+            def callback(message: Any) -> None:
+                append(convert(message))
+        self.node.create_subscription(msg_type, topic, callback,
                                       reliable_qos() if qos is None else qos)
         return messages
 
@@ -276,10 +284,14 @@ class Probe:
         start = time.monotonic()
         deadline = start + timeout
         while not condition():
-            if time.monotonic() > deadline:
+            now = time.monotonic()
+            if now > deadline:
                 pytest.fail(f'timed out after {timeout:g} s waiting for {what}\n'
                             f'{details() if details else ""}')
-            self.executor.spin_once(timeout_sec=0.02)
+            # Serve callbacks for CHECK_PERIOD before evaluating the condition again.
+            until = now + CHECK_PERIOD
+            while time.monotonic() < until:
+                self.executor.spin_once(timeout_sec=0.01)
         return time.monotonic() - start
 
     def spin_for(self, seconds: float) -> None:

@@ -1,4 +1,5 @@
-"""Plant + attitude controller, optionally in a namespace (needs a full ROS 2 install).
+"""
+Plant + attitude controller, optionally in a namespace (needs a full ROS 2 install).
 
 ros2 launch quad_control attitude_sim.launch.py controller:=fuzzy namespace:=uav1
 """

@@ -1,4 +1,5 @@
-"""The attitude controller: a law (Lyapunov or fuzzy), thrust feed-forward and the mixer.
+"""
+The attitude controller: a law (Lyapunov or fuzzy), thrust feed-forward and the mixer.
 
 Switching the law cross-fades the body torques of the old and new law over
 ``blend_time`` seconds, so the motor commands do not jump.
@@ -64,7 +65,7 @@ class AttitudeController:
 
     @property
     def law(self) -> Law:
-        """The active law."""
+        """Return the active law."""
         return self.laws[self.law_name]
 
     def set_gains(self, gains: Sequence[float]) -> None:
@@ -93,7 +94,7 @@ class AttitudeController:
         self._last_lyapunov = None
 
     def thrust(self, state: AttitudeState) -> float:
-        """Collective thrust [N] that holds altitude when tilted."""
+        """Return the collective thrust [N] that holds altitude when tilted."""
         weight = self.vehicle.mass * self.vehicle.gravity
         if not self.tilt_compensation:
             return weight

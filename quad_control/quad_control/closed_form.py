@@ -1,4 +1,5 @@
-"""Closed-form prediction of the Lyapunov roll step, to explain the reproduction numbers.
+"""
+Closed-form prediction of the Lyapunov roll step, to explain the reproduction numbers.
 
 With small angles and instant motors, U1 = -(1/b1)(phi - phi_d) - k1 p and
 phi'' = b1 U1 give phi'' + b1 k1 phi' + (phi - phi_d) = 0: natural frequency

@@ -1,4 +1,5 @@
-"""The in-process closed loop: plant, controller and reference in one Python process.
+"""
+The in-process closed loop: plant, controller and reference in one Python process.
 
 It performs, step for step, what the plant and controller nodes do over DDS in
 lockstep: snapshot, IMU quaternion to attitude state, controller update, hold

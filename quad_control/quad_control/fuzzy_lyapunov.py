@@ -1,4 +1,5 @@
-"""Fuzzy-Lyapunov attitude law (seed section 3.2): one Mamdani system per axis.
+"""
+Fuzzy-Lyapunov attitude law (seed section 3.2): one Mamdani system per axis.
 
 Uses only the partial knowledge the paper allows: the angular accelerations are
 proportional to U1, U2 and -U3, and the angle rates equal the body rates
@@ -48,7 +49,7 @@ class FuzzyLyapunovLaw:
 
     def inputs(self, state: AttitudeState,
                reference: AttitudeReference) -> tuple[float, float, float]:
-        """The paper's U1 [N], U2 [N], U3 [N m]."""
+        """Return the paper's U1 [N], U2 [N], U3 [N m]."""
         (ex, ey, ez), (dx, dy, dz) = self.errors(state, reference)
         return (self.roll_system.evaluate(ex, dx), self.pitch_system.evaluate(ey, dy),
                 self.yaw_system.evaluate(ez, dz))

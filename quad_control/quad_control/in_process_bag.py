@@ -1,4 +1,5 @@
-"""Write an in-process closed-loop run to a rosbag2 bag with the nodes' topics and messages.
+"""
+Write an in-process closed-loop run to a rosbag2 bag with the nodes' topics and messages.
 
 An in-process run then goes through exactly the analysis a DDS run goes through,
 and the two bags can be compared message by message.
@@ -6,14 +7,13 @@ and the two bags can be compared message by message.
 
 from __future__ import annotations
 
-from rclpy.serialization import serialize_message
-from sensor_msgs.msg import Imu, JointState
-
 from quad_control.closed_loop import ClosedLoopLog
+from quad_msgs_util import topics
 from quad_msgs_util.bag_writer import BagWriter, offered_qos
 from quad_msgs_util.conversions import (imu_message, rotor_joint_state, time_from_nanoseconds,
                                         vector3_stamped, wrench_stamped)
-from quad_msgs_util import topics
+from rclpy.serialization import serialize_message
+from sensor_msgs.msg import Imu, JointState
 
 _TYPES = {
     topics.IMU: 'sensor_msgs/msg/Imu',

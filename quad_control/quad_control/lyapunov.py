@@ -1,6 +1,7 @@
-"""Direct Lyapunov attitude law (seed Eqs. 5-6, with a corrected, consistent sign).
+"""
+Direct Lyapunov attitude law (seed Eqs. 5-6, with a corrected, consistent sign).
 
-Lyapunov function (inertia-weighted, see docs/CONTROL.md)::
+Lyapunov function (inertia-weighted, see docs/PHYSICS.md)::
 
     V = 1/2 w^T I w + 1/2 (Ixx e_phi^2 + Iyy e_theta^2 + Izz e_psi^2)
 
@@ -59,7 +60,7 @@ class LyapunovLaw:
 
     def errors(self, state: AttitudeState,
                reference: AttitudeReference) -> tuple[float, float, float]:
-        """Attitude errors (roll, pitch, wrapped yaw) [rad]."""
+        """Return the roll, pitch and wrapped yaw attitude errors [rad]."""
         return (state.roll - reference.roll, state.pitch - reference.pitch,
                 wrap_angle(state.yaw - reference.yaw))
 

@@ -1,4 +1,5 @@
-"""From collective thrust and the paper's U1-U3 to rotor speeds and motor voltages.
+"""
+From collective thrust and the paper's U1-U3 to rotor speeds and motor voltages.
 
 T = b sum(w_i^2), U1 = b (w4^2 - w2^2), U2 = b (w3^2 - w1^2),
 U3 = d (w1^2 - w2^2 + w3^2 - w4^2); inverted exactly, then each squared speed is

@@ -1,4 +1,5 @@
-"""What the controller tracks: a held setpoint or a sampled attitude trajectory.
+"""
+What the controller tracks: a held setpoint or a sampled attitude trajectory.
 
 Trajectories come as samples (time, roll/pitch/yaw positions, optional rates),
 the way trajectory_msgs/JointTrajectory carries them, and are interpolated with
@@ -85,7 +86,8 @@ class SampledTrajectory:
         return self.times[-1]
 
     def sample(self, t: float) -> tuple[list[float], list[float]]:
-        """Positions and rates of the trajectory's axes at ``t`` after its start.
+        """
+        Positions and rates of the trajectory's axes at ``t`` after its start.
 
         Before the first sample the first is held; after the last the last is
         held with zero rate.
@@ -145,7 +147,7 @@ class ReferenceGenerator:
 
     @property
     def trajectory(self) -> Optional[SampledTrajectory]:
-        """The trajectory being followed, if any."""
+        """Return the trajectory being followed, if any."""
         return self._trajectory
 
     def set_setpoint(self, roll: float, pitch: float, yaw: float) -> None:
@@ -159,7 +161,7 @@ class ReferenceGenerator:
         self._start = start_time
 
     def sample(self, t: float) -> AttitudeReference:
-        """Reference at time ``t``; when a trajectory ends its last point is held."""
+        """Return the reference at time ``t``; when a trajectory ends its last point is held."""
         angles = list(self._setpoint)
         rates = [0.0, 0.0, 0.0]
         trajectory = self._trajectory

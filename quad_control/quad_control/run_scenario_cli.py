@@ -1,4 +1,5 @@
-"""``ros2 run quad_control run_scenario``: fly scenarios, record bags, analyse, report.
+"""
+``ros2 run quad_control run_scenario``: fly scenarios, record bags, analyse, report.
 
 Examples::
 
@@ -24,7 +25,7 @@ from typing import Any, Optional, Sequence
 from quad_control.attitude_controller import AttitudeController
 from quad_control.closed_form import lyapunov_roll_step
 from quad_control.closed_loop import run_closed_loop
-from quad_control.fuzzy import load_fuzzy_controller_file, default_fuzzy_file
+from quad_control.fuzzy import default_fuzzy_file, load_fuzzy_controller_file
 from quad_control.scenario import load_scenario, Scenario, ScenarioError
 from quad_control.scenario_runner import progress_bar, RunnerError, ScenarioRun
 from quad_plant.simulation import Simulation
@@ -152,7 +153,7 @@ def run_one(scenario: Scenario, out_root: str, in_process: bool,
 
 
 def _metric(results: dict[str, Any], name: str, key: str) -> Optional[float]:
-    """A flattened metric such as step.roll.overshoot_pct of one run."""
+    """Return a flattened metric such as step.roll.overshoot_pct of one run."""
     node: Any = results['runs'][name]
     for part in key.split('.'):
         if not isinstance(node, dict) or part not in node:
@@ -162,7 +163,7 @@ def _metric(results: dict[str, Any], name: str, key: str) -> Optional[float]:
 
 
 def _fmt(value: Optional[float], digits: int = 3) -> str:
-    """A number for a Markdown table."""
+    """Format a number for a Markdown table."""
     return '–' if value is None else f'{value:.{digits}g}'
 
 
@@ -188,7 +189,7 @@ def summary_report(done: dict[str, tuple[Scenario, dict[str, Any]]], out_root: s
         for label, key, paper, closed in rows:
             lines.append(f'| {label} | {_fmt(paper)} | {_fmt(closed)} | '
                          f'{_fmt(_metric(results, name, key))} |')
-        lines += ['', f'Closed form: phi\'\' + b1 k1 phi\' + phi = phi_d with b1 = l/Ixx, '
+        lines += ['', f"Closed form: phi'' + b1 k1 phi' + phi = phi_d with b1 = l/Ixx, "
                   f'damping ratio {predicted.damping_ratio:.3f}, natural frequency 1 rad/s. '
                   'See README, "Why the step differs from the paper".', '']
     track = done.get('paper_tracking_fuzzy')

@@ -1,4 +1,5 @@
-"""Scenario files: what to fly, with which controller, for how long, and what to compare.
+"""
+Scenario files: what to fly, with which controller, for how long, and what to compare.
 
 A scenario is data (YAML). Loading validates every key and reports a problem as
 one line naming the file, the key and what is allowed.
@@ -11,14 +12,13 @@ import math
 import os
 from typing import Any, Mapping, Optional
 
-import yaml
-
 from quad_control.attitude_controller import LAWS
 from quad_control.reference import (PAPER_TRACKING, ReferenceGenerator, SampledTrajectory,
                                     sinusoid_trajectory)
 from quad_plant.disturbance import TorquePulse
 from quad_plant.simulation import MODES
 from quad_plant.vehicle import default_vehicle_file
+import yaml
 
 TIME_MODES = ('lockstep', 'realtime')
 ANALYSES = ('step', 'tracking')
@@ -63,7 +63,7 @@ class Scenario:
         return 1.0 / self.control_rate
 
     def build_trajectory(self) -> Optional[SampledTrajectory]:
-        """The sampled trajectory of the scenario, if it has one."""
+        """Return the sampled trajectory of the scenario, if it has one."""
         if self.trajectory is None:
             return None
         spec = self.trajectory
@@ -77,7 +77,7 @@ class Scenario:
                                    spec.get('sample_period', 0.05))
 
     def references(self) -> ReferenceGenerator:
-        """The reference generator the in-process loop uses (trajectory from t = 0)."""
+        """Return the reference generator the in-process loop uses (trajectory from t = 0)."""
         generator = ReferenceGenerator()
         if self.setpoint is not None:
             generator.set_setpoint(*self.setpoint)
@@ -95,7 +95,7 @@ def _fail(path: str, key: str, message: str) -> ScenarioError:
 def _number(data: Mapping[str, Any], key: str, path: str, default: Any = None,
             low: Optional[float] = None, high: Optional[float] = None,
             where: str = '') -> float:
-    """A finite number within (low, high]."""
+    """Return a finite number within (low, high]."""
     full = f'{where}{key}'
     value = data.get(key, default)
     if value is None:
@@ -127,7 +127,7 @@ def _triple(data: Mapping[str, Any], key: str, path: str, default: Any = None,
 
 
 def _vehicle_path(value: Any, path: str, key: str) -> str:
-    """A vehicle name shipped with quad_plant, or a path relative to the scenario."""
+    """Resolve a vehicle name shipped with quad_plant, or a path relative to the scenario."""
     if not isinstance(value, str) or not value:
         raise _fail(path, key, f'{value!r} must be a vehicle name (os4) or a YAML path')
     if value.endswith('.yaml'):

@@ -1,4 +1,5 @@
-"""Run a scenario with the real nodes as separate processes over DDS, and record it.
+"""
+Run a scenario with the real nodes as separate processes over DDS, and record it.
 
 The runner starts the recorder, the controller and the plant the way a user would
 (installed executables, ROS parameters on the command line), sends the setpoint
@@ -49,7 +50,7 @@ class ManagedProcess:
             return ''
 
     def last_line(self) -> str:
-        """The last non-empty line it printed (for error messages)."""
+        """Return the last non-empty line it printed (for error messages)."""
         lines = [line for line in self.log_text().splitlines() if line.strip()]
         return lines[-1] if lines else '(no output)'
 
@@ -69,7 +70,7 @@ def executable(package: str, name: str) -> str:
 
 
 def ros_environment() -> dict[str, str]:
-    """The environment for the children: loopback-only discovery, a fixed domain."""
+    """Return the environment for the children: loopback-only discovery, a fixed domain."""
     env = dict(os.environ)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     env.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))

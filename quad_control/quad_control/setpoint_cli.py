@@ -1,4 +1,5 @@
-"""``ros2 run quad_control setpoint``: send one attitude setpoint to a controller.
+"""
+``ros2 run quad_control setpoint``: send one attitude setpoint to a controller.
 
 Example: ``ros2 run quad_control setpoint --roll 20 --deg`` (or, in a namespace,
 ``... --ros-args -r __ns:=/uav1``).
@@ -11,14 +12,13 @@ import math
 import sys
 from typing import Optional, Sequence
 
-import rclpy
 from geometry_msgs.msg import Vector3Stamped
-from rclpy.executors import ExternalShutdownException
-from rclpy.utilities import remove_ros_args
-
 from quad_msgs_util import topics
 from quad_msgs_util.conversions import vector3_stamped
 from quad_msgs_util.one_shot import publish_when_matched
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.utilities import remove_ros_args
 
 
 def parse_arguments(argv: Sequence[str]) -> argparse.Namespace:
@@ -44,7 +44,7 @@ def parse_arguments(argv: Sequence[str]) -> argparse.Namespace:
 
 
 def setpoint_message(args: argparse.Namespace) -> Vector3Stamped:
-    """The setpoint message in radians."""
+    """Return the setpoint message in radians."""
     scale = math.pi / 180.0 if args.deg else 1.0
     return vector3_stamped(Vector3Stamped().header.stamp, '',
                            (args.roll * scale, args.pitch * scale, args.yaw * scale))

@@ -1,4 +1,5 @@
-"""The attitude state a controller sees, built the same way in-process and in the node.
+"""
+The attitude state a controller sees, built the same way in-process and in the node.
 
 Both paths go through the IMU quaternion, so the in-process closed loop and the
 DDS run see bit-identical inputs.
@@ -37,7 +38,8 @@ class AttitudeState:
 
 def state_from_imu(time_ns: int, orientation: Sequence[float],
                    angular_velocity: Sequence[float]) -> AttitudeState:
-    """Attitude state from an IMU reading: stamp [ns], quaternion (x, y, z, w), body rates.
+    """
+    Attitude state from an IMU reading: stamp [ns], quaternion (x, y, z, w), body rates.
 
     The stamp is taken in integer nanoseconds so that the node (message stamp) and
     the in-process loop compute the very same float time.

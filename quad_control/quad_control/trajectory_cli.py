@@ -1,4 +1,5 @@
-"""``ros2 run quad_control trajectory``: send an attitude trajectory to a controller.
+"""
+``ros2 run quad_control trajectory``: send an attitude trajectory to a controller.
 
 ``--preset paper`` is the seed paper's tracking task (roll 20 deg at 0.5 rad/s, yaw
 10 deg at 0.1 rad/s); otherwise give per-axis sinusoids with --amplitude/--frequency.
@@ -11,15 +12,14 @@ import math
 import sys
 from typing import Optional, Sequence
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
-from rclpy.utilities import remove_ros_args
-from trajectory_msgs.msg import JointTrajectory
-
 from quad_control.reference import AXES, PAPER_TRACKING, SampledTrajectory, sinusoid_trajectory
 from quad_msgs_util import topics
 from quad_msgs_util.conversions import joint_trajectory
 from quad_msgs_util.one_shot import publish_when_matched
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.utilities import remove_ros_args
+from trajectory_msgs.msg import JointTrajectory
 
 
 def parse_arguments(argv: Sequence[str]) -> argparse.Namespace:
@@ -50,7 +50,7 @@ def parse_arguments(argv: Sequence[str]) -> argparse.Namespace:
 
 
 def build_trajectory(args: argparse.Namespace) -> SampledTrajectory:
-    """The sampled trajectory the arguments describe (ValueError on bad values)."""
+    """Return the sampled trajectory the arguments describe (ValueError on bad values)."""
     if args.preset == 'paper':
         amplitudes, frequencies = PAPER_TRACKING['amplitudes'], PAPER_TRACKING['frequencies']
     else:
@@ -61,7 +61,7 @@ def build_trajectory(args: argparse.Namespace) -> SampledTrajectory:
 
 
 def trajectory_message(trajectory: SampledTrajectory) -> JointTrajectory:
-    """JointTrajectory with stamp 0 (start on receipt)."""
+    """Return a JointTrajectory with stamp 0 (start on receipt)."""
     return joint_trajectory(trajectory.axes, trajectory.times, trajectory.positions,
                             trajectory.velocities)
 

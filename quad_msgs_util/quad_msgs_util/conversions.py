@@ -1,4 +1,5 @@
-"""Plain values to and from the standard messages the system uses.
+"""
+Plain values to and from the standard messages the system uses.
 
 Kept free of any plant or controller types so that both sides (and tools) share
 one conversion per message.
@@ -11,9 +12,8 @@ from typing import Sequence
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
-from sensor_msgs.msg import Imu, JointState
-
 from quad_msgs_util.topics import ROTOR_NAMES
+from sensor_msgs.msg import Imu, JointState
 
 NANOSECONDS = 1_000_000_000
 
@@ -42,7 +42,8 @@ def stamp_seconds(stamp: Time) -> float:
 def imu_message(stamp: Time, frame_id: str, orientation: Sequence[float],
                 angular_velocity: Sequence[float], specific_force: Sequence[float],
                 variances: Sequence[float] = (0.0, 0.0, 0.0)) -> Imu:
-    """sensor_msgs/Imu with diagonal covariances (REP-145) from per-quantity variances.
+    """
+    sensor_msgs/Imu with diagonal covariances (REP-145) from per-quantity variances.
 
     ``variances`` = (orientation [rad^2], angular velocity [(rad/s)^2], linear
     acceleration [(m/s^2)^2]); zero means the simulator knows the value exactly.
@@ -73,7 +74,7 @@ def vector3_stamped(stamp: Time, frame_id: str, values: Sequence[float]) -> Vect
 
 
 def vector3_values(message: Vector3Stamped) -> tuple[float, float, float]:
-    """The three numbers of a Vector3Stamped."""
+    """Return the three numbers of a Vector3Stamped."""
     v = message.vector
     return v.x, v.y, v.z
 
@@ -90,7 +91,8 @@ def rotor_joint_state(stamp: Time, velocities: Sequence[float],
 
 
 def rotor_efforts(message: JointState) -> list[float]:
-    """Motor voltages from a rotor JointState, ordered rotor_1..rotor_4.
+    """
+    Motor voltages from a rotor JointState, ordered rotor_1..rotor_4.
 
     Raises ValueError (one line) for wrong names, lengths or non-finite values.
     """
@@ -120,8 +122,6 @@ def wrench_stamped(stamp: Time, frame_id: str, thrust: float,
     t = message.wrench.torque
     t.x, t.y, t.z = (float(v) for v in torque)
     return message
-
-
 
 
 def joint_trajectory(axes: Sequence[str], times: Sequence[float],

@@ -1,4 +1,5 @@
-"""Start and stop an rclpy node the same way in every executable of the system.
+"""
+Start and stop an rclpy node the same way in every executable of the system.
 
 rclpy.init() installs SIGINT/SIGTERM handlers; spinning then ends with
 KeyboardInterrupt or ExternalShutdownException. Both are a normal stop: the

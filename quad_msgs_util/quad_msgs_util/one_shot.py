@@ -11,7 +11,8 @@ from rclpy.publisher import Publisher
 
 def publish_when_matched(node: Node, publisher: Publisher, message: object,
                          timeout: float, subscribers: int = 1, linger: float = 0.3) -> bool:
-    """Wait up to ``timeout`` s for ``subscribers`` matches, publish, let it drain.
+    """
+    Wait up to ``timeout`` s for ``subscribers`` matches, publish, let it drain.
 
     Returns False (nothing published) when no subscriber appeared in time.
     """

@@ -1,4 +1,5 @@
-"""Topic names, message types and QoS of the system: the one table nodes and tools share.
+"""
+Topic names, message types and QoS of the system: the one table nodes and tools share.
 
 Names are relative so that a node's namespace moves all of them, except the ROS-wide
 ``/clock`` and ``/diagnostics``. Publishers are reliable so that both reliable and
@@ -70,19 +71,19 @@ TOPICS = (
 
 
 def state_qos() -> QoSProfile:
-    """QoS of everything the system publishes: reliable, volatile, keep last 10."""
+    """Return the QoS of everything the system publishes: reliable, volatile, keep last 10."""
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 
 
 def input_qos() -> QoSProfile:
-    """QoS of user-facing subscriptions: best effort, so any publisher's QoS matches."""
+    """Return the QoS of user-facing subscriptions: best effort, so any publisher's QoS matches."""
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                       reliability=ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.VOLATILE)
 
 
 def command_qos() -> QoSProfile:
-    """QoS of the motor command subscription: reliable, a lost command stalls lockstep."""
+    """Return the motor command subscription's QoS: reliable, a lost command stalls lockstep."""
     return state_qos()

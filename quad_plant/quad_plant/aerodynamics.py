@@ -1,4 +1,5 @@
-"""Propeller thrust and torque by blade element momentum theory (seed Eq. 3).
+"""
+Propeller thrust and torque by blade element momentum theory (seed Eq. 3).
 
 Blade element theory gives the thrust and torque coefficients for a given
 inflow; momentum theory closes the loop by giving the induced inflow for a
@@ -63,7 +64,8 @@ def blade_element_coefficients(rotor: RotorGeometry, advance_ratio: float,
 
 def solve_inflow(rotor: RotorGeometry, advance_ratio: float = 0.0,
                  climb_ratio: float = 0.0) -> tuple[float, float, float]:
-    """Solve BET and momentum theory together: return (C_T, C_Q, inflow ratio).
+    """
+    Solve BET and momentum theory together: return (C_T, C_Q, inflow ratio).
 
     Momentum theory (Glauert): lambda = lambda_c + C_T / (2 sqrt(mu^2 + lambda^2)),
     with Eq. (3) giving C_T = A - B lambda; Newton's method on the residual
@@ -100,7 +102,8 @@ def hover_coefficients(rotor: RotorGeometry) -> tuple[float, float, float]:
 
 def rotor_factors(rotor: RotorGeometry, rotor_speed: float, inplane_speed: float,
                   axial_speed: float) -> tuple[float, float]:
-    """Return (b, d) for a rotor at ``rotor_speed`` moving through still air.
+    """
+    Return (b, d) for a rotor at ``rotor_speed`` moving through still air.
 
     ``inplane_speed`` is the speed in the rotor plane and ``axial_speed`` the
     climb speed along the rotor axis, both in m/s.

@@ -1,4 +1,5 @@
-"""ZYX Euler angles, quaternions and rotation matrices (REP-103: FLU body, ENU world).
+"""
+ZYX Euler angles, quaternions and rotation matrices (REP-103: FLU body, ENU world).
 
 Body-to-world rotation R = Rz(yaw) Ry(pitch) Rx(roll). Quaternions are
 (x, y, z, w) as in geometry_msgs/Quaternion.

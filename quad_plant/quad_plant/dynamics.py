@@ -1,4 +1,5 @@
-"""Newton-Euler rigid body with four motor-driven rotors (the corrected seed Eq. 1).
+"""
+Newton-Euler rigid body with four motor-driven rotors (the corrected seed Eq. 1).
 
 State layout (all SI, see docs/PHYSICS.md for the derivation and sign conventions):
 
@@ -35,7 +36,8 @@ Derivative = Callable[[Sequence[float], Sequence[float], float, float, Sequence[
 
 
 def make_derivative(vehicle: VehicleParameters, free_flight: bool) -> Derivative:
-    """Return the state derivative for ``vehicle`` with its constants bound for speed.
+    """
+    Return the state derivative for ``vehicle`` with its constants bound for speed.
 
     In attitude mode (the paper's test stand) translation is locked and only the
     first ten states exist.

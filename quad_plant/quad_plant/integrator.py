@@ -1,4 +1,5 @@
-"""Classic fixed-step fourth-order Runge-Kutta.
+"""
+Classic fixed-step fourth-order Runge-Kutta.
 
 Fixed step on purpose: the plant must advance by exactly one physics step per
 call so that an in-process run and a lockstep run over DDS are bit-identical.

@@ -1,4 +1,5 @@
-"""Brushless DC motor with gearbox driving a propeller (seed Eq. 2).
+"""
+Brushless DC motor with gearbox driving a propeller (seed Eq. 2).
 
 (J_p / (eta r^2) + J_m) dw_m/dt = k_t / R (u - k_w w_m) - d w_m^2 / (eta r^3),
 with motor speed w_m = r w, w the propeller speed. The plant integrates the

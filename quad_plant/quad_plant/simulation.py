@@ -1,4 +1,5 @@
-"""The plant's simulation loop: one object shared by the in-process runner and the node.
+"""
+The plant's simulation loop: one object shared by the in-process runner and the node.
 
 The plant node and the in-process closed loop both call :meth:`Simulation.advance`
 with the same voltages and durations, so a lockstep run over DDS reproduces an
@@ -86,16 +87,16 @@ class Simulation:
 
     @property
     def time(self) -> float:
-        """Simulated time [s], counted in whole physics steps so it never drifts."""
+        """Return the simulated time [s], counted in whole physics steps so it never drifts."""
         return self.steps * self.physics_step
 
     @property
     def time_ns(self) -> int:
-        """Simulated time in integer nanoseconds: the stamp of the plant's messages."""
+        """Return the simulated time in integer nanoseconds: the stamp of the plant's messages."""
         return round(self.steps * self.physics_step * 1e9)
 
     def steps_for(self, duration: float) -> int:
-        """Number of physics steps in ``duration``; it must be a whole multiple."""
+        """Return the number of physics steps in ``duration``; it must be a whole multiple."""
         count = round(duration / self.physics_step)
         if count < 1 or abs(count * self.physics_step - duration) > 1e-9 * max(1.0, duration):
             raise ValueError(f'duration = {duration}: must be a positive multiple of the '

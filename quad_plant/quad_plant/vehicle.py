@@ -1,4 +1,5 @@
-"""Vehicle parameters: one YAML file per vehicle, validated on load.
+"""
+Vehicle parameters: one YAML file per vehicle, validated on load.
 
 A bad file must never reach the physics: every value is checked here and a
 problem is reported as one line naming the file, the key and what is allowed.
@@ -11,10 +12,9 @@ import math
 import os
 from typing import Any, Mapping
 
-import yaml
-
-from quad_plant.aerodynamics import RotorGeometry, hover_coefficients
+from quad_plant.aerodynamics import hover_coefficients, RotorGeometry
 from quad_plant.motor import MotorParameters
+import yaml
 
 THRUST_MODELS = ('bemt', 'tabulated')
 

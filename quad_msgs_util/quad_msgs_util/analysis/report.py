@@ -27,15 +27,19 @@ from quad_msgs_util.analysis.effort_metrics import (
 )
 from quad_msgs_util.analysis.figures import reference_series, write_figures
 from quad_msgs_util.analysis.lyapunov_check import lyapunov_check
+from quad_msgs_util.analysis.regulation_metrics import regulation_metrics
 from quad_msgs_util.analysis.step_metrics import detect_steps, initial_step, step_metrics
 from quad_msgs_util.analysis.tracking_metrics import tracking_metrics
 
 MODES = ('auto', 'step', 'tracking')
 ANGLE_METRICS = {'steady_state_error', 'rms_error', 'max_error', 'mean_error', 'initial',
-                 'target', 'amplitude', 'final_value', 'y_init', 'peak_value'}
+                 'target', 'amplitude', 'final_value', 'y_init', 'peak_value', 'peak_error',
+                 'final_error'}
 TABLE_ROWS: list[tuple[str, str, str]] = (
     [('step', a, m) for a in AXES
      for m in ('rise_time', 'overshoot_pct', 'settling_time', 'steady_state_error')]
+    + [('regulation', a, m) for a in AXES
+       for m in ('peak_error', 'peak_time', 'recovery_time', 'final_error')]
     + [('tracking', a, m) for a in AXES
        for m in ('rms_error', 'max_error', 'lag_xcorr', 'lag_phase')]
     + [('effort', a, m) for a in ('thrust', 'tau_x', 'tau_y', 'tau_z') for m in ('rms', 'peak')]
@@ -43,7 +47,7 @@ TABLE_ROWS: list[tuple[str, str, str]] = (
     + [('lyapunov', a, m) for a in AXES
        for m in ('fraction_positive_rate', 'max_positive_rate', 'decreased', 'monotonic')]
 )
-UNITS = {'rise_time': 's', 'settling_time': 's', 'peak_time': 's', 'lag_xcorr': 's',
+UNITS = {'recovery_time': 's', 'rise_time': 's', 'settling_time': 's', 'peak_time': 's', 'lag_xcorr': 's',
          'lag_phase': 's', 'time_saturated': 's', 'overshoot_pct': '%', 'fraction': '1',
          'fraction_positive_rate': '1'}
 
@@ -119,7 +123,8 @@ def analyze_series(
         'warnings': list(bag.warnings),
         'reference_topic': ref.topic if ref is not None else None,
         'duration': float(att.t[-1] - att.t[0]) if att is not None and len(att) else None,
-        'step': {}, 'tracking': {}, 'effort': {}, 'saturation': None, 'lyapunov': {},
+        'step': {}, 'tracking': {}, 'regulation': {}, 'effort': {}, 'saturation': None,
+        'lyapunov': {},
         'axis_mode': {},
     }
     step_times: dict[str, list[float]] = {a: [] for a in AXES}
@@ -144,6 +149,11 @@ def analyze_series(
                 first['all_steps'] = [asdict(m) for m in res[1:]]
                 out['step'][axis] = first
                 out['axis_mode'][axis] = 'step'
+            if mode == 'step' and not steps:
+                held = regulation_metrics(ta, y, tr, r, axis=axis, wrap=(axis == 'yaw'))
+                if held is not None:
+                    out['regulation'][axis] = asdict(held)
+                    out['axis_mode'][axis] = 'regulation'
             if mode == 'tracking' or (mode == 'auto' and not steps):
                 tm = tracking_metrics(ta, y, tr, r, axis=axis, transient=transient,
                                       wrap=(axis == 'yaw'))

@@ -91,7 +91,7 @@ def detect_steps(
 def initial_step(t: np.ndarray, y: np.ndarray, t_ref: np.ndarray, r: np.ndarray,
                  min_step: float = 1e-3) -> Step | None:
     """
-    The step a run starts with: the response at the first reference sample is off the reference.
+    Return the initial step: the response at the first reference sample is off the reference.
 
     A scenario that sets the reference before the first state (a step at t = 0) has no jump
     inside the reference series; the step is then from the initial attitude to the first
