@@ -37,12 +37,12 @@ def reliable_qos(depth: int = 10000) -> Any:
 
 
 def topic_pub_qos() -> Any:
-    """The QoS of ``ros2 topic pub`` (default): reliable, volatile, keep last 10."""
+    """Return the QoS of ``ros2 topic pub`` (default): reliable, volatile, keep last 10."""
     return reliable_qos(10)
 
 
 def sensor_data_qos() -> Any:
-    """rclpy's sensor-data profile: best effort, volatile, keep last 5."""
+    """Return rclpy's sensor-data profile: best effort, volatile, keep last 5."""
     from rclpy.qos import qos_profile_sensor_data
     return qos_profile_sensor_data
 
@@ -83,12 +83,12 @@ class RosProcess:
 
     @property
     def stdout(self) -> str:
-        """Standard output read so far."""
+        """Return the standard output read so far."""
         return self.text('out')
 
     @property
     def stderr(self) -> str:
-        """Standard error read so far."""
+        """Return the standard error read so far."""
         return self.text('err')
 
     def describe(self) -> str:
@@ -142,7 +142,7 @@ class RosProcess:
 
     # -- life cycle -----------------------------------------------------------------------
     def running(self) -> bool:
-        """True while the process has not exited."""
+        """Return True while the process has not exited."""
         return self.proc.poll() is None
 
     def send_signal(self, sig: int) -> None:
@@ -316,7 +316,7 @@ class Probe:
         self.spin_for(0.05)
 
     def now_ns(self) -> int:
-        """The probe node's ROS time [ns]."""
+        """Return the probe node's ROS time [ns]."""
         return self.node.get_clock().now().nanoseconds
 
     def close(self) -> None:
@@ -330,7 +330,7 @@ class Probe:
 
 @pytest.fixture
 def launcher(ros_env: dict[str, str]) -> Any:
-    """A :class:`Launcher` on the test's ROS environment; stops everything afterwards."""
+    """Yield a :class:`Launcher` on the test's ROS environment; stop everything afterwards."""
     launch = Launcher(ros_env)
     try:
         yield launch
@@ -340,7 +340,7 @@ def launcher(ros_env: dict[str, str]) -> Any:
 
 @pytest.fixture
 def probe(ros_env: dict[str, str], monkeypatch: pytest.MonkeyPatch) -> Any:
-    """A :class:`Probe` on the test's domain (ROS_DOMAIN_ID also set for this process)."""
+    """Yield a :class:`Probe` on the test's domain (ROS_DOMAIN_ID also set for this process)."""
     monkeypatch.setenv('ROS_DOMAIN_ID', ros_env['ROS_DOMAIN_ID'])
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     node = Probe(int(ros_env['ROS_DOMAIN_ID']))

@@ -7,12 +7,14 @@ from the install space, in the test's own DDS domain; a probe node in the test r
 quad_plant.simulation.Simulation, quad_control.attitude_controller.AttitudeController,
 quad_control.reference.ReferenceGenerator and quad_control.closed_loop.run_closed_loop
 (control period 0.002 s, physics 0.001 s, the same os4 vehicle file). Every sample is compared
-at the same stamp: orientation and angular velocity agree to 1e-9 (in practice exactly: both
-sides perform the same floating-point operations in the same order), and no stamp is missing
-or duplicated.
+at the same stamp: orientation and angular velocity agree to 1e-9, and no stamp is missing or
+duplicated.
 
-Two scenarios: a held setpoint (roll 0.35 rad) and the paper trajectory sent by the
-``trajectory`` executable (``--preset paper --duration 5``).
+Two scenarios: a held setpoint (roll 0.35 rad), bit-identical (max difference 0), and the paper
+trajectory sent by the ``trajectory`` executable (``--preset paper --duration 5``): 3e-15 against
+the trajectory as trajectory_cli.build_trajectory builds it (time_from_start travels as integer
+nanoseconds, which moves some sample times by one ulp), and bit-identical against the
+trajectory as the controller decodes it from the message.
 """
 
 from __future__ import annotations
@@ -55,7 +57,7 @@ def imu_sample(message: Any) -> tuple[int, tuple[float, ...]]:
 def run_lockstep(launcher: Launcher, probe: Probe, install_exe: Any,
                  send_reference: Any) -> list[tuple[int, tuple[float, ...]]]:
     """
-    Controller first, then the reference, then the plant; return the recorded imu samples.
+    Start the controller, send the reference, run the plant; return the recorded imu samples.
 
     ``send_reference(controller)`` sends the setpoint or trajectory and returns once the
     controller has logged that it accepted it, so the reference is in place before the plant
@@ -91,7 +93,7 @@ def run_lockstep(launcher: Launcher, probe: Probe, install_exe: Any,
 
 
 def run_in_process(reference_setup: Any) -> list[tuple[int, tuple[float, ...]]]:
-    """The same scenario in one process; samples like :func:`imu_sample`."""
+    """Run the same scenario in one process; return samples like :func:`imu_sample`."""
     from quad_control.attitude_controller import AttitudeController
     from quad_control.closed_loop import run_closed_loop
     from quad_control.reference import ReferenceGenerator

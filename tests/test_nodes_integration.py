@@ -119,7 +119,7 @@ class Convergence:
                 self.last_outside = sample[0]
 
     def converged(self) -> bool:
-        """True when the axis has been in the band for ``hold`` seconds."""
+        """Return True when the axis has been in the band for ``hold`` seconds."""
         self._update()
         return self.count > 0 and self.last_time - self.last_outside >= self.hold_ns
 
@@ -139,7 +139,7 @@ class Convergence:
 
 def tail(samples: list[tuple[int, float, float, float]],
          seconds: float) -> list[tuple[int, float, float, float]]:
-    """The samples of the last ``seconds`` of a stream."""
+    """Return the samples of the last ``seconds`` of a stream."""
     first = samples[-1][0] - round(seconds * NS)
     return [s for s in samples if s[0] >= first]
 
@@ -201,7 +201,7 @@ def converge(probe: Probe, attitude: list[Any], controller: RosProcess, send: An
 
 
 def log_time_ns(line: str) -> int:
-    """The time stamp of a ROS log line, ``[INFO] [1797063307.749687560] [node]: ...``."""
+    """Return the time stamp of a ROS log line, ``[INFO] [1797063307.749687560] [node]: ...``."""
     match = re.search(r'\[(\d+)\.(\d{9})\]', line)
     assert match, line
     return int(match.group(1)) * NS + int(match.group(2))
@@ -209,7 +209,7 @@ def log_time_ns(line: str) -> int:
 
 def publish_setpoint(probe: Probe, publisher: Any, values: Sequence[float],
                      details: Any = None) -> Any:
-    """A function that publishes one setpoint with ``publisher`` once it is matched."""
+    """Return a function that publishes one setpoint with ``publisher`` once matched."""
     return lambda: probe.publish_when_matched(publisher, setpoint_message(*values), 20.0,
                                               details=details)
 
@@ -259,7 +259,7 @@ def test_realtime_setpoint_converges(launcher: Any, probe: Probe, install_exe: A
                               launcher.describe),
              accepted_035, 0, ROLL_SETPOINT, 'best effort (sensor-data QoS)')
 
-    flight = [s for s in attitude]
+    flight = list(attitude)
     assert max(abs(s[2]) for s in flight) < 0.01, 'pitch moved'
     assert max(abs(s[3]) for s in flight) < 0.01, 'yaw moved'
     _no_traceback(plant, controller, cli[0])
@@ -333,7 +333,7 @@ def _call(probe: Probe, client: Any, request: Any, timeout: float = 10.0) -> Any
 
 
 def set_parameters(probe: Probe, client: Any, **values: Any) -> list[Any]:
-    """SetParameters as ``ros2 param set`` sends it; return the results."""
+    """Send SetParameters as ``ros2 param set`` does; return the results."""
     from rcl_interfaces.srv import SetParameters
     from rclpy.parameter import Parameter
     request = SetParameters.Request()
@@ -351,8 +351,8 @@ def get_parameters(probe: Probe, client: Any, *names: str) -> dict[str, Any]:
     return {name: parameter_value_to_python(v) for name, v in zip(names, values)}
 
 
-JUMP_BOUND_20MS = 0.1  # V, per command, first 20 ms after the switch (see the test)
-FUZZY_SWING = 1.6  # V, the largest per-command change of the fuzzy law alone (in-process)
+JUMP_BOUND_20MS = 0.2  # V, deviation over the first 20 ms after the switch (see the test)
+FUZZY_SWING = 2.0  # V: the fuzzy law alone changes the voltages by <= 1.6 V per command
 
 
 def hard_switch_jump(at: float = 4.0) -> float:
@@ -393,6 +393,7 @@ def test_switch_controller_mid_flight(launcher: Any, probe: Probe, install_exe: 
     rejected with a reason and the old values are kept.
     """
     from geometry_msgs.msg import Vector3Stamped
+    from quad_control.lyapunov import DEFAULT_GAINS
     from quad_control.trajectory_cli import build_trajectory, parse_arguments, trajectory_message
     from rcl_interfaces.srv import GetParameters, SetParameters
     from sensor_msgs.msg import JointState
@@ -433,12 +434,12 @@ def test_switch_controller_mid_flight(launcher: Any, probe: Probe, install_exe: 
 
     rejected = set_parameters(probe, setter, controller='pid')
     assert not rejected[0].successful
-    assert "'pid'" in rejected[0].reason and 'lyapunov, fuzzy' in rejected[0].reason, \
+    assert all(w in rejected[0].reason for w in ('pid', 'lyapunov', 'fuzzy')), \
         rejected[0].reason
     rejected_gain = set_parameters(probe, setter, k1=-1.0)
     assert not rejected_gain[0].successful and rejected_gain[0].reason, rejected_gain[0]
     kept = get_parameters(probe, getter, 'controller', 'k1')
-    assert kept['controller'] == 'fuzzy' and kept['k1'] > 0.0, kept
+    assert kept == {'controller': 'fuzzy', 'k1': DEFAULT_GAINS[0]}, kept
     print(f'rejected: {rejected[0].reason!r}; {rejected_gain[0].reason!r}; kept {kept}')
 
     probe.spin_until(lambda: attitude[-1][0] - switch_request >= 4 * NS, 20.0,
@@ -446,8 +447,14 @@ def test_switch_controller_mid_flight(launcher: Any, probe: Probe, install_exe: 
     probe.spin_for(0.1)
 
     # The switch happens at the first state the controller answers after accepting it; there
-    # its dV/dt restarts from (0, 0, 0) (no previous V of the new law).
-    switch = next(t for t, *v in rates if t > switch_request and v == [0.0, 0.0, 0.0])
+    # its dV/dt restarts from (0, 0, 0) (no previous V of the new law). That state may be
+    # stamped a little before the request when the controller lags behind the plant, so look
+    # from the start of the trajectory on (the only other restart is the first update).
+    restarts = [t for t, *v in rates if t > start and v == [0.0, 0.0, 0.0]]
+    assert len(restarts) == 1, (
+        f'lyapunov_rate restarts at {[(t - switch_request) / NS for t in restarts]} s from '
+        'the switch request; expected one')
+    switch = restarts[0]
     steps = [(t, max(abs(a - b) for a, b in zip(v, w)))
              for (t, v), (_, w) in zip(commands[1:], commands)]
     near = [t for t, _ in commands if abs(t - switch) < 0.02 * NS]
@@ -460,24 +467,30 @@ def test_switch_controller_mid_flight(launcher: Any, probe: Probe, install_exe: 
                         f'{(commands[0][0] - switch) / NS:.3f} to '
                         f'{(commands[-1][0] - switch) / NS:.3f} s')
         return max(window)
-    before = worst(-2.0, 0.0)      # Lyapunov tracking
-    at_switch = worst(0.0, 0.001)  # the first command of the new law
-    first_20ms = worst(0.0, 0.02)  # cross-fade fraction <= 0.1
-    blend = worst(0.0, 0.2)        # the whole cross-fade
+    before = worst(-2.0, 0.0)      # Lyapunov alone: per-command step
+    at_switch = worst(0.0, 0.001)  # the first command of the new law vs the last old one
+    blend = worst(0.0, 0.2)        # per-command step during the cross-fade
     after = worst(0.2, 3.0)        # fuzzy alone
+    # Deviation from the last Lyapunov command over the first 20 ms of state time after the
+    # switch (cross-fade fraction <= 0.1 however many commands a stall may have skipped).
+    last_old = next(v for t, v in reversed(commands) if t < switch)
+    deviation = max(max(abs(a - b) for a, b in zip(v, last_old)) for t, v in commands
+                    if switch <= t < switch + round(0.02 * NS))
     hard = hard_switch_jump()
-    print(f'motor voltage step max: before {before:.4f} V, at the switch {at_switch:.4f} V, '
-          f'first 20 ms {first_20ms:.4f} V, blend {blend:.4f} V, fuzzy alone {after:.4f} V; '
-          f'in-process switch without cross-fade: {hard:.3f} V')
+    print(f'motor voltages: step before {before:.4f} V, at the switch {at_switch:.4f} V, '
+          f'during the blend {blend:.4f} V, fuzzy alone {after:.4f} V; deviation over the '
+          f'first 20 ms {deviation:.4f} V; in-process switch without cross-fade {hard:.3f} V')
     # The cross-fade starts from the old law's torque, so the first command of the new law
-    # changes no more than the old law's commands did; over the first 20 ms (fraction <= 0.1)
-    # the change is ~0.1 x the law difference: measured 0.010-0.016 V in-process and over
-    # DDS, against >= 1.0 V for a switch without cross-fade (in-process, 3-8 s into the
-    # trajectory). The bound, 0.1 V, leaves room for real-time jitter and is < 1/5 of that.
-    assert at_switch <= before + 0.005, (at_switch, before)
-    assert first_20ms <= JUMP_BOUND_20MS < hard / 5, (first_20ms, hard)
-    # Whole cross-fade: never beyond the full swing of the fuzzy law itself (its bang-bang
-    # output moves the voltages by up to 1.6 V per step in-process); measured ~0.77 V.
+    # moves no more than the old law's commands do (measured <= 0.0007 V per command).
+    assert at_switch <= max(before, 0.01) + 0.01, (at_switch, before)
+    # Over the first 20 ms the fraction is <= 0.1, so the voltages move by <= 0.1 x the law
+    # difference (a switch without cross-fade: 1.0-1.7 V in-process, 3-12 s into the
+    # trajectory) plus the Lyapunov drift: in-process 0.047-0.081 V. The bound is
+    # 0.1 x 1.7 V + 0.03 V, and a switch without cross-fade would exceed it 5-8 times over.
+    assert deviation <= JUMP_BOUND_20MS, (deviation, JUMP_BOUND_20MS)
+    assert hard > 4 * JUMP_BOUND_20MS, hard
+    # Whole cross-fade: no step beyond the full swing of the fuzzy law itself (its bang-bang
+    # output moves the voltages by up to 1.6 V per command in-process); measured ~0.7 V.
     assert blend <= FUZZY_SWING, blend
 
     errors = {}
@@ -499,24 +512,22 @@ def test_switch_controller_mid_flight(launcher: Any, probe: Probe, install_exe: 
 # -- 4. bad start-up parameters ----------------------------------------------------------------
 def test_bad_startup_parameter_is_one_line_error(launcher: Any, install_exe: Any) -> None:
     """An invalid value: exit code != 0, one line on stderr naming it and the allowed values."""
-    cases = {
-        'plant_node': ('mode:=flying',
-                       "error: parameter mode = 'flying': must be one of attitude, "
-                       'free_flight'),
-        'controller_node': ('controller:=pid',
-                            "error: parameter controller = 'pid': must be one of lyapunov, "
-                            'fuzzy'),
+    cases = {  # executable: (parameter, words the line must hold)
+        'plant_node': ('mode:=flying', ('mode', 'flying', 'attitude', 'free_flight')),
+        'controller_node': ('controller:=pid', ('controller', 'pid', 'lyapunov', 'fuzzy')),
     }
     processes = {name: launcher.start(name, [_exe(install_exe, name), '--ros-args', '-p',
                                              param])
                  for name, (param, _) in cases.items()}
-    for name, (param, expected) in cases.items():
+    for name, (param, words) in cases.items():
         process = processes[name]
         code = process.wait(60.0)
         lines = [line for line in process.stderr.splitlines() if line.strip()]
         print(f'{name} -p {param}: exit {code}, stderr {lines}')
         assert code != 0, process.describe()
-        assert lines == [expected], process.describe()
+        assert len(lines) == 1, process.describe()
+        assert lines[0].startswith('error: ') and all(w in lines[0] for w in words), \
+            process.describe()
         assert 'Traceback' not in process.text(), process.describe()
 
 

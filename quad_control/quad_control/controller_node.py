@@ -1,21 +1,51 @@
-"""ROS 2 node around :class:`quad_control.attitude_controller.AttitudeController`.
+"""
+ROS 2 node around :class:`quad_control.attitude_controller.AttitudeController`.
 
 Answers every IMU message with a motor command stamped like that message, so it
 runs as fast as the plant publishes, in real time and in lockstep alike. The law
 (``controller`` = lyapunov or fuzzy) can be switched at run time with
 ``ros2 param set``; the switch cross-fades the torques over ``blend_time``.
+
+Reliability (each behaviour is injected by a test, tests/test_reliability_*.py):
+
+* Stale state: no valid IMU for ``state_timeout`` (wall time) means the state is stale:
+  /diagnostics goes WARN at once (``stale: true``) and nothing is commanded (commands only
+  ever answer a valid IMU message). The next valid IMU message ends it, without a restart.
+* Bad input never crashes the node and never reaches the motors. Each rejection is counted
+  per kind in /diagnostics (``rejected_<input>_<kind>``, plus the totals
+  ``rejected_<input>``), ``last_error`` holds the latest reason and the log repeats it
+  (throttled per kind):
+
+  - imu: NaN/Inf orientation or rates (``non_finite``), a quaternion whose norm is not within
+    1 +- 0.1 (``quaternion``), a body rate above 1000 rad/s (``rates``), or a law output that
+    is not finite (``output``: the command is dropped, the last good one stays at the plant);
+  - attitude_setpoint: NaN/Inf (``non_finite``: rejected). Roll or pitch beyond ``max_tilt``
+    are *clamped* to +-max_tilt and yaw beyond +-pi is wrapped into [-pi, pi) (accepted;
+    counted as ``clamped_setpoints`` / ``wrapped_setpoints``);
+  - attitude_trajectory: no points (``empty``), joint names not distinct roll/pitch/yaw
+    (``joint_names``), rows whose length differs from the joint names or velocities on some
+    points only (``lengths``), non-increasing or negative time_from_start (``times``),
+    NaN/Inf (``non_finite``), roll or pitch beyond ``max_tilt`` (``tilt``: a trajectory is
+    rejected, not clamped, since clamping would change its shape), or a yaw beyond
+    +-1000 rad or a rate beyond +-1000 rad/s (``limits``). A rejected trajectory leaves
+    the current reference untouched.
+* Parameters: an unknown ``controller``, gains that are not finite and > 0, a missing or
+  malformed ``fuzzy_file`` or ``vehicle_file`` are one line on stderr and exit code 2 at
+  start-up (no traceback); at run time they are rejected with the reason and the old value
+  is kept (``vehicle_file`` is read-only; a malformed ``fuzzy_file`` keeps the loaded one).
 """
 
 from __future__ import annotations
 
 import math
 import time
-from typing import Optional
+from typing import Optional, Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 from trajectory_msgs.msg import JointTrajectory
@@ -29,7 +59,31 @@ from quad_msgs_util import topics
 from quad_msgs_util.conversions import (rotor_joint_state, stamp_nanoseconds,
                                         vector3_stamped, vector3_values, wrench_stamped)
 from quad_msgs_util.node_runtime import run_node
+from quad_plant.attitude import wrap_angle
+from quad_plant.plant_node import parameter_error_line, stops_quietly
 from quad_plant.vehicle import default_vehicle_file, load_vehicle, VehicleFileError
+
+AXES = ('roll', 'pitch', 'yaw')
+#: Kinds of rejected input per subscription, each counted as ``rejected_<input>_<kind>``.
+INPUT_ERRORS = {
+    'imu': ('non_finite', 'quaternion', 'rates', 'output'),
+    'setpoint': ('non_finite',),
+    'trajectory': ('empty', 'joint_names', 'lengths', 'times', 'non_finite', 'tilt',
+                   'limits', 'invalid'),
+}
+QUATERNION_NORM_TOLERANCE = 0.1
+MAX_BODY_RATE = 1000.0  # rad/s; beyond that an IMU reading is garbage
+MAX_YAW = 1000.0  # rad; trajectory yaw bound (multi-turn allowed), keeps splines finite
+MAX_REFERENCE_RATE = 1000.0  # rad/s; trajectory rate bound
+LOG_THROTTLE = 2.0  # s between two log lines about the same kind of bad input
+
+
+class InputError(ValueError):
+    """An input message that is rejected; ``kind`` is one of INPUT_ERRORS[input]."""
+
+    def __init__(self, kind: str, reason: str) -> None:
+        super().__init__(reason)
+        self.kind = kind
 
 
 def _descriptor(description: str, low: Optional[float] = None,
@@ -41,21 +95,73 @@ def _descriptor(description: str, low: Optional[float] = None,
     return descriptor
 
 
-def trajectory_from_message(message: JointTrajectory) -> SampledTrajectory:
-    """Validate a JointTrajectory of roll/pitch/yaw and turn it into a trajectory."""
-    times = [point.time_from_start.sec + point.time_from_start.nanosec * 1e-9
-             for point in message.points]
-    positions = [list(point.positions) for point in message.points]
-    with_rates = all(len(point.velocities) for point in message.points) and message.points
-    velocities = [list(point.velocities) for point in message.points] if with_rates else None
-    return SampledTrajectory(times, positions, velocities, list(message.joint_names))
+def trajectory_from_message(message: JointTrajectory,
+                            max_tilt: float = math.inf) -> SampledTrajectory:
+    """
+    Validate a JointTrajectory of roll/pitch/yaw and turn it into a trajectory.
+
+    Raises :class:`InputError` (a ValueError, one line, with its kind) for what the module
+    docstring lists; ``max_tilt`` bounds |roll| and |pitch| [rad].
+    """
+    points = list(message.points)
+    names = list(message.joint_names)
+    if not points:
+        raise InputError('empty', 'trajectory: must have at least one point')
+    if not names or len(set(names)) != len(names) or any(n not in AXES for n in names):
+        raise InputError('joint_names', f'trajectory joint names {names[:6]}: must be '
+                         f'distinct names from {", ".join(AXES)}')
+    width = len(names)
+    with_rates = [bool(len(point.velocities)) for point in points]
+    if any(with_rates) and not all(with_rates):
+        raise InputError('lengths', 'trajectory: velocities on some points only: give them '
+                         'on every point or on none')
+    times = []
+    for index, point in enumerate(points):
+        t = point.time_from_start.sec + point.time_from_start.nanosec * 1e-9
+        if t < 0.0 or (times and t <= times[-1]):
+            previous = f' (previous {times[-1]:g} s)' if times else ''
+            raise InputError('times', f'trajectory point {index}: time_from_start {t:g} s'
+                             f'{previous}: times must be >= 0 and increasing')
+        times.append(t)
+        rows = [('positions', point.positions)]
+        if with_rates[index]:
+            rows.append(('velocities', point.velocities))
+        for label, row in rows:
+            if len(row) != width:
+                raise InputError('lengths', f'trajectory point {index}: {len(row)} {label} '
+                                 f'for {width} joints: must be equal')
+            if not all(math.isfinite(v) for v in row):
+                raise InputError('non_finite', f'trajectory point {index}: {label} '
+                                 f'{list(row)}: must be finite')
+        for axis, value in zip(names, point.positions):
+            if axis != 'yaw' and abs(value) > max_tilt:
+                raise InputError('tilt', f'{axis} {value:.3f} rad beyond max_tilt '
+                                 f'{max_tilt:g} rad')
+            if axis == 'yaw' and abs(value) > MAX_YAW:
+                raise InputError('limits', f'trajectory point {index}: yaw {value:g} rad: '
+                                 f'must be within +-{MAX_YAW:g} rad')
+        if with_rates[index] and any(abs(v) > MAX_REFERENCE_RATE for v in point.velocities):
+            raise InputError('limits', f'trajectory point {index}: velocities '
+                             f'{list(point.velocities)}: must be within '
+                             f'+-{MAX_REFERENCE_RATE:g} rad/s')
+    positions = [list(point.positions) for point in points]
+    velocities = [list(point.velocities) for point in points] if all(with_rates) else None
+    try:
+        return SampledTrajectory(times, positions, velocities, names)
+    except ValueError as error:  # anything the checks above did not foresee
+        raise InputError('invalid', str(error)) from None
+
+
+def _all_finite(values: Sequence[float]) -> bool:
+    return all(math.isfinite(v) for v in values)
 
 
 class ControllerNode(Node):
     """The attitude controller."""
 
-    def __init__(self) -> None:
-        super().__init__('controller')
+    def __init__(self, **node_options) -> None:
+        """Declare and check the parameters, build the controller; options go to Node."""
+        super().__init__('controller', **node_options)
         declare = self.declare_parameter
         declare('controller', 'lyapunov', _descriptor(
             'control law: lyapunov or fuzzy; switchable at run time'))
@@ -72,8 +178,8 @@ class ControllerNode(Node):
         declare('tilt_compensation', True, _descriptor(
             'scale collective thrust by 1/(cos roll cos pitch) to hold altitude'))
         declare('max_tilt', 1.3, _descriptor(
-            'setpoints and trajectory points with |roll| or |pitch| above this are clamped '
-            '[rad]', 0.0, 1.5))
+            'setpoints with |roll| or |pitch| above this are clamped to it, trajectories '
+            'with such a point are rejected [rad]', 0.0, 1.5))
         declare('state_timeout', 0.2, _descriptor(
             'no IMU for this long (wall time) = stale state: stop commanding [s]', 0.001, 60.0))
         declare('frame_id', 'base_link', _descriptor('body frame of published effort',
@@ -121,7 +227,12 @@ class ControllerNode(Node):
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.updates = 0
         self.rejected = {'imu': 0, 'setpoint': 0, 'trajectory': 0}
+        self.rejected_kinds = {f'{source}_{kind}': 0 for source, kinds in INPUT_ERRORS.items()
+                               for kind in kinds}
+        self._log_gate: dict[str, tuple[float, int]] = {}
         self.clamped_setpoints = 0
+        self.wrapped_setpoints = 0
+        self.commands_published = 0
         self.saturated_updates = 0
         self.saturated = False
         self.stale = False
@@ -137,6 +248,10 @@ class ControllerNode(Node):
     def _on_set_parameters(self, parameters: list) -> SetParametersResult:
         """Validate run-time changes; a rejected value keeps the old one."""
         updates = {p.name: p.value for p in parameters}
+        for name, value in updates.items():
+            if isinstance(value, float) and not math.isfinite(value):
+                return SetParametersResult(successful=False, reason=(
+                    f'{name} = {value!r}: must be a finite number'))
         law = updates.get('controller')
         if law is not None and law not in LAWS:
             return SetParametersResult(successful=False, reason=(
@@ -158,6 +273,10 @@ class ControllerNode(Node):
             self.pending_law = law
         if 'blend_time' in updates:
             self.controller.blend_time = updates['blend_time']
+            if updates['blend_time'] == 0.0:
+                # AttitudeController.update divides by blend_time while a cross-fade is in
+                # progress: a zero blend time ends the cross-fade now.
+                self.controller._previous_law = None  # noqa: SLF001 - no public API yet
         if 'tilt_compensation' in updates:
             self.controller.tilt_compensation = updates['tilt_compensation']
         if 'max_tilt' in updates:
@@ -167,27 +286,48 @@ class ControllerNode(Node):
         return SetParametersResult(successful=True)
 
     # -- inputs -----------------------------------------------------------------------
+    def _warn_throttled(self, key: str, text: str) -> None:
+        """Log a warning at most every LOG_THROTTLE s per key (one kind never hides another)."""
+        now = time.monotonic()
+        last, suppressed = self._log_gate.get(key, (-math.inf, 0))
+        if now - last < LOG_THROTTLE:
+            self._log_gate[key] = (last, suppressed + 1)
+            return
+        self._log_gate[key] = (now, 0)
+        more = f' ({suppressed} more since the last report)' if suppressed else ''
+        self.get_logger().warning(text + more)
+
     def _clamp_tilt(self, values: list[float]) -> list[float]:
-        """Clamp roll and pitch to +-max_tilt; count it."""
+        """Clamp roll and pitch to +-max_tilt and wrap yaw into [-pi, pi); count it."""
         clamped = [max(-self.max_tilt, min(self.max_tilt, v)) for v in values[:2]]
         if clamped != values[:2]:
             self.clamped_setpoints += 1
-            self.get_logger().warning(
-                f'setpoint roll/pitch {values[:2]} beyond max_tilt {self.max_tilt:g} rad: '
-                f'clamped to {clamped}', throttle_duration_sec=2.0)
-        return clamped + values[2:]
+            self._warn_throttled(
+                'setpoint_clamped', f'setpoint roll/pitch {values[:2]} beyond max_tilt '
+                f'{self.max_tilt:g} rad: clamped to {clamped}')
+        yaw = values[2]
+        if abs(yaw) > math.pi:
+            yaw = wrap_angle(yaw)
+            self.wrapped_setpoints += 1
+            self._warn_throttled('setpoint_wrapped', f'setpoint yaw {values[2]!r} rad beyond '
+                                 f'+-pi: wrapped to {yaw:.6f}')
+        return clamped + [yaw]
 
-    def _reject(self, kind: str, reason: str) -> None:
-        """Count and log a rejected input."""
-        self.rejected[kind] += 1
-        self.last_error = f'rejected {kind}: {reason}'
-        self.get_logger().warning(self.last_error, throttle_duration_sec=2.0)
+    def _reject(self, source: str, reason: str, kind: str = 'invalid') -> None:
+        """Count, remember and log (throttled per kind) a rejected input."""
+        self.rejected[source] += 1
+        key = f'{source}_{kind}'
+        self.rejected_kinds[key] = self.rejected_kinds.get(key, 0) + 1
+        self.last_error = f'rejected {source} ({kind}): {reason}'
+        self._warn_throttled(key, self.last_error)
 
+    @stops_quietly
     def _on_setpoint(self, message: Vector3Stamped) -> None:
         """Hold a new attitude setpoint (cancels a trajectory)."""
         values = list(vector3_values(message))
-        if not all(math.isfinite(v) for v in values):
-            self._reject('setpoint', f'{values}: roll, pitch, yaw must be finite (rad)')
+        if not _all_finite(values):
+            self._reject('setpoint', f'{values}: roll, pitch, yaw must be finite (rad)',
+                         'non_finite')
             return
         self.pending_trajectory = None
         setpoint = self._clamp_tilt(values)
@@ -196,42 +336,53 @@ class ControllerNode(Node):
                                f'{setpoint[1]:.6f} yaw {setpoint[2]:.6f} rad',
                                throttle_duration_sec=1.0)
 
+    @stops_quietly
     def _on_trajectory(self, message: JointTrajectory) -> None:
         """Follow a roll/pitch/yaw JointTrajectory from its stamp (zero stamp: now)."""
         try:
-            trajectory = trajectory_from_message(message)
-        except ValueError as error:
-            self._reject('trajectory', str(error))
+            trajectory = trajectory_from_message(message, self.max_tilt)
+        except InputError as error:
+            self._reject('trajectory', str(error), error.kind)
             return
-        for axis in ('roll', 'pitch'):
-            if axis in trajectory.axes:
-                column = trajectory.axes.index(axis)
-                for row in trajectory.positions:
-                    if abs(row[column]) > self.max_tilt:
-                        self._reject('trajectory', f'{axis} {row[column]:.3f} rad beyond '
-                                     f'max_tilt {self.max_tilt:g} rad')
-                        return
         self.pending_trajectory = (trajectory, stamp_nanoseconds(message.header.stamp))
         self.get_logger().info(f'trajectory accepted: {len(trajectory.times)} points over '
                                f'{trajectory.duration:g} s on {", ".join(trajectory.axes)}')
 
-    def _on_imu(self, message: Imu) -> None:
-        """One control update per IMU message."""
+    @staticmethod
+    def _state(message: Imu):  # noqa: ANN205 - AttitudeState
+        """Validate an IMU message and return the attitude state (raises InputError)."""
         o, w = message.orientation, message.angular_velocity
-        stamp_ns = stamp_nanoseconds(message.header.stamp)
+        quaternion = (o.x, o.y, o.z, o.w)
+        rates = (w.x, w.y, w.z)
+        if not _all_finite(quaternion + rates):
+            raise InputError('non_finite', f'non-finite orientation or rates '
+                             f'{quaternion + rates}')
+        norm = math.sqrt(sum(v * v for v in quaternion))
+        if not abs(norm - 1.0) <= QUATERNION_NORM_TOLERANCE:
+            raise InputError('quaternion', f'orientation {quaternion} has norm {norm:g}: must '
+                             f'be a unit quaternion (+-{QUATERNION_NORM_TOLERANCE:g})')
+        if any(abs(v) > MAX_BODY_RATE for v in rates):
+            raise InputError('rates', f'body rates {rates} rad/s: beyond +-{MAX_BODY_RATE:g}')
         try:
-            values = (o.x, o.y, o.z, o.w, w.x, w.y, w.z)
-            if not all(math.isfinite(v) for v in values):
-                raise ValueError(f'non-finite orientation or rates {values}')
-            state = state_from_imu(stamp_ns, (o.x, o.y, o.z, o.w), (w.x, w.y, w.z))
+            return state_from_imu(stamp_nanoseconds(message.header.stamp), quaternion, rates)
         except ValueError as error:
-            self._reject('imu', str(error))
+            raise InputError('quaternion', str(error)) from None
+
+    @stops_quietly
+    def _on_imu(self, message: Imu) -> None:
+        """One control update per valid IMU message."""
+        try:
+            state = self._state(message)
+        except InputError as error:
+            self._reject('imu', str(error), error.kind)
             return
+        stamp_ns = stamp_nanoseconds(message.header.stamp)
         self.last_state_wall = time.monotonic()
         self.last_state_ns = stamp_ns
         if self.stale:
             self.stale = False
             self.get_logger().info('state is back: commanding again')
+            self._publish_diagnostics()
         if self.pending_trajectory is not None:
             trajectory, start_ns = self.pending_trajectory
             self.pending_trajectory = None
@@ -240,8 +391,26 @@ class ControllerNode(Node):
             self.controller.switch(self.pending_law, state.time)
             self.pending_law = None
         reference = self.references.sample(state.time)
-        output = self.controller.update(state, reference)
+        try:
+            output = self.controller.update(state, reference)
+        except (ArithmeticError, ValueError) as error:
+            self._reject('imu', f'control law failed for state {state}: '
+                         f'{type(error).__name__}: {error}: command dropped', 'output')
+            return
+        numbers = (reference.angles + (output.thrust,) + tuple(output.torque)
+                   + tuple(output.rotor_speeds) + tuple(output.voltages)
+                   + tuple(output.lyapunov) + tuple(output.lyapunov_rate))
+        if not _all_finite(numbers):
+            # Never publish NaN/Inf: the plant keeps the last good command (and goes into its
+            # failsafe if no good one follows). The input checks above should make this
+            # unreachable; forget the Lyapunov history so one bad update cannot poison the
+            # next dV/dt.
+            self.controller._last_lyapunov = None  # noqa: SLF001 - no public reset yet
+            self._reject('imu', f'control output not finite for state {state} and reference '
+                         f'{reference}: command dropped', 'output')
+            return
         self.updates += 1
+        self.commands_published += 1
         self.saturated_updates += output.saturated
         self.saturated = output.saturated
         stamp = message.header.stamp
@@ -255,6 +424,7 @@ class ControllerNode(Node):
                                                        output.lyapunov_rate))
 
     # -- health -----------------------------------------------------------------------
+    @stops_quietly
     def _check_stale(self) -> None:
         """Stop commanding (nothing to answer) and report when the state goes stale."""
         if self.last_state_ns is None or self.stale:
@@ -265,7 +435,9 @@ class ControllerNode(Node):
             self.last_error = (f'no IMU for more than state_timeout {self.state_timeout:g} s: '
                                'not commanding')
             self.get_logger().warning(self.last_error)
+            self._publish_diagnostics()
 
+    @stops_quietly
     def _publish_diagnostics(self) -> None:
         """Publish status and counters on /diagnostics."""
         status = DiagnosticStatus()
@@ -282,8 +454,14 @@ class ControllerNode(Node):
                   'saturated': 'true' if self.saturated else 'false',
                   'saturated_updates': str(self.saturated_updates),
                   'clamped_setpoints': str(self.clamped_setpoints),
-                  'stale_entries': str(self.stale_entries), 'last_error': self.last_error}
+                  'stale_entries': str(self.stale_entries), 'last_error': self.last_error,
+                  'stale': 'true' if self.stale else 'false',
+                  'state_age_s': ('' if self.last_state_ns is None
+                                  else f'{time.monotonic() - self.last_state_wall:.3f}'),
+                  'commands_published': str(self.commands_published),
+                  'wrapped_setpoints': str(self.wrapped_setpoints)}
         values.update({f'rejected_{k}': str(v) for k, v in self.rejected.items()})
+        values.update({f'rejected_{k}': str(v) for k, v in self.rejected_kinds.items()})
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         array = DiagnosticArray()
         array.header.stamp = self.get_clock().now().to_msg()
@@ -296,12 +474,17 @@ def main(args: Optional[list] = None) -> int:
     return run_node(_make_node, args)
 
 
-def _make_node() -> ControllerNode:
-    """Build the node, turning a bad vehicle file into a one-line start-up error."""
+def _make_node(**node_options) -> ControllerNode:
+    """Build the node, turning a bad vehicle file or parameter into a one-line error."""
     try:
-        return ControllerNode()
+        return ControllerNode(**node_options)
     except VehicleFileError as error:
         raise ValueError(f'parameter vehicle_file: {error}') from None
+    except ParameterException as error:
+        raise ValueError(parameter_error_line(error)) from None
+
+
+make_controller = _make_node
 
 
 if __name__ == '__main__':

@@ -52,6 +52,12 @@ def run_node(factory: Callable[[], Node], args: Optional[Sequence[str]] = None,
         pass
     except SystemExit as stop:
         code = stop.code if isinstance(stop.code, int) else 0
+    except Exception:
+        # SIGTERM/SIGINT shut the context down while a callback was publishing or the
+        # executor was waiting: rclpy then raises from inside spin. That is a normal stop;
+        # anything raised while the context is still valid is a real error.
+        if node is None or rclpy.ok(context=node.context):
+            raise
     finally:
         if node is not None:
             if on_shutdown is not None:

@@ -1,4 +1,5 @@
-"""ROS 2 node around :class:`quad_plant.simulation.Simulation`.
+"""
+ROS 2 node around :class:`quad_plant.simulation.Simulation`.
 
 Publishes what the vehicle's sensors would measure and applies the motor voltages it
 is commanded. Two time modes:
@@ -9,14 +10,34 @@ is commanded. Two time modes:
   with simulated time (and ``/clock``), then waits for the command that answers
   that stamp before stepping, so a run is deterministic and as fast as the
   controller answers. A watchdog re-publishes the state when no answer comes.
+
+Reliability (each behaviour is injected by a test, tests/test_reliability_*.py):
+
+* Failsafe (realtime): when the last valid motor command is older than
+  ``command_timeout`` (wall time) the plant applies ``failsafe``: ``hover`` = the hover
+  voltage on all four motors (thrust = weight, no torque) or ``off`` = every motor at
+  ``voltage_min``. /diagnostics goes WARN at once (``failsafe: true``); the first valid
+  command afterwards releases it (OK again) without a restart.
+* Bad motor commands (unknown or duplicate joint names, wrong lengths, NaN/Inf) are
+  rejected: the last good command stays in force (and goes stale into the failsafe if
+  nothing good follows). Finite voltages outside [voltage_min, voltage_max] are clamped
+  (as the supply would) and counted. Each kind has a counter in /diagnostics
+  (``rejected_<kind>``, ``clamped_commands``); ``last_error`` holds the latest reason and
+  the log repeats it, throttled.
+* Start-up parameter errors are one line on stderr and exit code 2 (no traceback); run-time
+  changes are validated and a rejected value keeps the old one.
+* /diagnostics is published every second and at once on a failsafe transition;
+  ``states_published`` counts the state (imu) messages sent, for loss checks.
 """
 
 from __future__ import annotations
 
 from collections import deque
+import functools
 import math
+import re
 import time
-from typing import Optional
+from typing import Any, Callable, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped
@@ -24,23 +45,91 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMessage
 from sensor_msgs.msg import Imu, JointState
 
-from quad_msgs_util.conversions import (imu_message, rotor_efforts, rotor_joint_state,
-                                        stamp_nanoseconds, time_from_nanoseconds,
-                                        vector3_stamped)
+from quad_msgs_util.conversions import (imu_message, rotor_joint_state, stamp_nanoseconds,
+                                        time_from_nanoseconds, vector3_stamped)
 from quad_msgs_util.node_runtime import run_node
 from quad_msgs_util import topics
 from quad_plant.attitude import rotation_matrix
 from quad_plant.disturbance import DisturbanceSchedule, TorquePulse
 from quad_plant.simulation import MODES, Simulation
-from quad_plant.vehicle import default_vehicle_file, load_vehicle
+from quad_plant.vehicle import default_vehicle_file, load_vehicle, VehicleFileError
 
 TIME_MODES = ('realtime', 'lockstep')
 FAILSAFES = ('hover', 'off')
 LATENCY_WINDOW = 60000
+#: Kinds of rejected motor commands, each counted in /diagnostics as ``rejected_<kind>``.
+COMMAND_ERRORS = ('unknown_name', 'names', 'length', 'non_finite')
+#: Latencies outside [0, this] s come from a clock far off (or a forged stamp): not recorded.
+MAX_PLAUSIBLE_LATENCY = 60.0
+LOG_THROTTLE = 2.0  # s between two log lines about the same kind of bad input
+
+
+def stops_quietly(callback: Callable) -> Callable:
+    """
+    Turn a publish that fails because the context was just shut down into a normal stop.
+
+    rclpy's SIGINT/SIGTERM handler shuts the context down from another thread; a timer or
+    subscription callback running at that moment gets ``RCLError: publisher's context is
+    invalid`` from its next publish. That is a shutdown, not a fault: it is re-raised as
+    ExternalShutdownException, which ends spinning like the signal itself (exit code 0).
+    """
+    @functools.wraps(callback)
+    def guarded(node: Node, *args: Any) -> Any:
+        try:
+            return callback(node, *args)
+        except rclpy_implementation.RCLError:
+            if node.context.ok():
+                raise
+            raise ExternalShutdownException() from None
+    return guarded
+
+
+class CommandError(ValueError):
+    """A motor command that cannot be applied; ``kind`` is one of COMMAND_ERRORS."""
+
+    def __init__(self, kind: str, reason: str) -> None:
+        super().__init__(reason)
+        self.kind = kind
+
+
+def command_voltages(message: JointState) -> list[float]:
+    """
+    Return the motor voltages of a rotor JointState, ordered rotor_1..rotor_4.
+
+    Names, when given, must be rotor_1..rotor_4 in any order, each once, with one effort
+    each; without names there must be exactly four efforts (rotor order). Raises
+    :class:`CommandError` (one line, with its kind) otherwise or for NaN/Inf efforts.
+    """
+    names = list(message.name)
+    efforts = list(message.effort)
+    rotors = topics.ROTOR_NAMES
+    if names:
+        unknown = [n for n in names if n not in rotors]
+        if unknown:
+            raise CommandError('unknown_name', f'motor command joint names {unknown[:4]} '
+                               f'unknown: must be {", ".join(rotors)}')
+        if sorted(names) != sorted(rotors):
+            raise CommandError('names', f'motor command names {names[:8]}: must be '
+                               f'{", ".join(rotors)}, each once')
+        if len(efforts) != len(names):
+            raise CommandError('length', f'motor command with {len(names)} names and '
+                               f'{len(efforts)} efforts: must have one effort per name')
+        by_name = dict(zip(names, efforts))
+        efforts = [by_name[name] for name in rotors]
+    elif len(efforts) != len(rotors):
+        raise CommandError('length', f'motor command with {len(efforts)} efforts and no '
+                           f'names: must have {len(rotors)} (rotor_1..rotor_4 order)')
+    if not all(math.isfinite(v) for v in efforts):
+        raise CommandError('non_finite', f'motor command efforts {efforts}: must be finite '
+                           'volts')
+    return [float(v) for v in efforts]
 
 
 def _descriptor(description: str, read_only: bool = False,
@@ -61,8 +150,9 @@ def _descriptor(description: str, read_only: bool = False,
 class PlantNode(Node):
     """The simulated quadrotor."""
 
-    def __init__(self) -> None:
-        super().__init__('plant')
+    def __init__(self, **node_options) -> None:
+        """Declare and check the parameters, build the simulation; options go to Node."""
+        super().__init__('plant', **node_options)
         declare = self.declare_parameter
         declare('vehicle_file', '', _descriptor(
             'vehicle YAML; empty = share/quad_plant/config/os4.yaml', read_only=True))
@@ -149,7 +239,11 @@ class PlantNode(Node):
 
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.commands_received = 0
+        self.states_published = 0
         self.bad_commands = 0
+        self.rejected = dict.fromkeys(COMMAND_ERRORS, 0)
+        self.clamped_commands = 0
+        self._log_gate: dict[str, tuple[float, int]] = {}
         self.stale_commands = 0
         self.lockstep_timeouts = 0
         self.failsafe_entries = 0
@@ -190,6 +284,13 @@ class PlantNode(Node):
                         successful=False,
                         reason=f'failsafe = {parameter.value!r}: must be one of '
                                f'{", ".join(FAILSAFES)}')
+            elif parameter.name in ('command_timeout', 'lockstep_timeout'):
+                if not (isinstance(parameter.value, float) and math.isfinite(parameter.value)
+                        and parameter.value > 0.0):
+                    return SetParametersResult(
+                        successful=False,
+                        reason=f'{parameter.name} = {parameter.value!r}: must be a finite '
+                               'number of seconds > 0')
         for parameter in parameters:
             if parameter.name == 'failsafe':
                 self.failsafe = parameter.value
@@ -204,6 +305,7 @@ class PlantNode(Node):
         """Publish every sensor topic with one stamp."""
         snapshot = self.sim.snapshot()
         stamp = time_from_nanoseconds(stamp_ns)
+        self.states_published += 1
         if self.clock_pub is not None:
             self.clock_pub.publish(ClockMessage(clock=stamp))
         self.imu_pub.publish(imu_message(stamp, self.frame_id, snapshot.orientation,
@@ -230,7 +332,7 @@ class PlantNode(Node):
             self.odom_pub.publish(odom)
 
     def _finished(self) -> bool:
-        """True once max_sim_time is reached; stops the plant (and the process if asked)."""
+        """Tell whether max_sim_time is reached; stop the plant (and the process if asked)."""
         if self.max_sim_time_ns and self.sim.time_ns >= self.next_progress_ns:
             self.get_logger().info(f'sim time {self.sim.time:.3f} s of '
                                    f'{self.max_sim_time_ns * 1e-9:g} s')
@@ -252,6 +354,7 @@ class PlantNode(Node):
         self.published_wall = time.monotonic()
         self._publish_state(self.awaiting_ns)
 
+    @stops_quietly
     def _lockstep_watchdog(self) -> None:
         """Start when subscribers are there; re-publish a state nobody answered."""
         if self.done:
@@ -270,6 +373,7 @@ class PlantNode(Node):
             self._lockstep_publish()
 
     # -- realtime ---------------------------------------------------------------------
+    @stops_quietly
     def _realtime_tick(self) -> None:
         """Catch simulated time up with the wall clock and publish."""
         if self._finished():
@@ -286,9 +390,11 @@ class PlantNode(Node):
                                f'(> command_timeout {self.command_timeout:g} s): failsafe '
                                f'{self.failsafe}')
             self.get_logger().warning(self.last_error)
+            self._publish_diagnostics()
         elif not stale and self.failsafe_active:
             self.failsafe_active = False
             self.get_logger().info('motor commands are back: failsafe released')
+            self._publish_diagnostics()
         voltages = self._failsafe_voltages() if self.failsafe_active else self.voltages
         if due > 0:
             self.sim.advance_steps(voltages, min(due, 10 * self.steps_per_period))
@@ -301,14 +407,42 @@ class PlantNode(Node):
         return [self.vehicle.motor.voltage_min] * 4
 
     # -- commands ---------------------------------------------------------------------
+    def _reject_command(self, error: CommandError) -> None:
+        """Count, remember and log (throttled per kind) a rejected motor command."""
+        self.bad_commands += 1
+        self.rejected[error.kind] += 1
+        self.last_error = f'rejected motor command ({error.kind}): {error}'
+        self._warn_throttled(error.kind, self.last_error)
+
+    def _warn_throttled(self, kind: str, text: str) -> None:
+        """Log a warning at most every LOG_THROTTLE s per kind (one kind never hides another)."""
+        now = time.monotonic()
+        last, suppressed = self._log_gate.get(kind, (-math.inf, 0))
+        if now - last < LOG_THROTTLE:
+            self._log_gate[kind] = (last, suppressed + 1)
+            return
+        self._log_gate[kind] = (now, 0)
+        more = f' ({suppressed} more since the last report)' if suppressed else ''
+        self.get_logger().warning(text + more)
+
+    def _clamp_command(self, voltages: list[float]) -> list[float]:
+        """Clamp finite voltages to the motor's supply range; count and log it."""
+        motor = self.vehicle.motor
+        clamped = [min(max(v, motor.voltage_min), motor.voltage_max) for v in voltages]
+        if clamped != voltages:
+            self.clamped_commands += 1
+            self.last_error = (f'motor command voltages {voltages} outside [{motor.voltage_min:g}'
+                               f', {motor.voltage_max:g}] V: clamped')
+            self._warn_throttled('clamped', self.last_error)
+        return clamped
+
+    @stops_quietly
     def _on_command(self, message: JointState) -> None:
         """Take a motor command; in lockstep, step when it answers the awaited state."""
         try:
-            voltages = rotor_efforts(message)
-        except ValueError as error:
-            self.bad_commands += 1
-            self.last_error = f'rejected motor command: {error}'
-            self.get_logger().warning(self.last_error, throttle_duration_sec=2.0)
+            voltages = self._clamp_command(command_voltages(message))
+        except CommandError as error:
+            self._reject_command(error)
             return
         stamp_ns = stamp_nanoseconds(message.header.stamp)
         self.commands_received += 1
@@ -316,8 +450,9 @@ class PlantNode(Node):
             self.voltages = voltages
             self.last_command_wall = time.monotonic()
             now_ns = self.get_clock().now().nanoseconds
-            if stamp_ns > 0:
-                self.latencies.append((now_ns - stamp_ns) * 1e-9)
+            latency = (now_ns - stamp_ns) * 1e-9
+            if stamp_ns > 0 and 0.0 <= latency <= MAX_PLAUSIBLE_LATENCY:
+                self.latencies.append(latency)
             return
         if self.awaiting_ns is None or stamp_ns != self.awaiting_ns or self.done:
             self.stale_commands += 1
@@ -340,6 +475,7 @@ class PlantNode(Node):
         count = len(ordered)
         return (ordered[count // 2], ordered[min(count - 1, int(0.99 * count))], ordered[-1])
 
+    @stops_quietly
     def _publish_diagnostics(self) -> None:
         """Publish status, counters and faults on /diagnostics."""
         status = DiagnosticStatus()
@@ -361,13 +497,19 @@ class PlantNode(Node):
         values = {
             'sim_time': f'{self.sim.time:.6f}', 'time_mode': self.time_mode,
             'commands_received': str(self.commands_received),
+            'states_published': str(self.states_published),
+            'failsafe': 'true' if self.failsafe_active else 'false',
+            'failsafe_mode': self.failsafe,
+            'command_age_s': f'{time.monotonic() - self.last_command_wall:.3f}',
             'bad_commands': str(self.bad_commands),
             'stale_commands': str(self.stale_commands),
             'lockstep_timeouts': str(self.lockstep_timeouts),
             'failsafe_entries': str(self.failsafe_entries),
             'latency_p50_ms': f'{p50 * 1e3:.3f}', 'latency_p99_ms': f'{p99 * 1e3:.3f}',
             'latency_max_ms': f'{worst * 1e3:.3f}', 'last_error': self.last_error,
+            'clamped_commands': str(self.clamped_commands),
         }
+        values.update({f'rejected_{kind}': str(n) for kind, n in self.rejected.items()})
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         array = DiagnosticArray()
         array.header.stamp = self.get_clock().now().to_msg()
@@ -384,9 +526,51 @@ class PlantNode(Node):
                 f'max {worst * 1e3:.3f} ms')
 
 
+def make_plant(**node_options) -> PlantNode:
+    """Build the node; an invalid parameter (value, type, range) becomes a one-line error."""
+    try:
+        return PlantNode(**node_options)
+    except VehicleFileError as error:
+        raise ValueError(f'parameter vehicle_file: {error}') from None
+    except ParameterException as error:
+        raise ValueError(parameter_error_line(error)) from None
+
+
+_TYPE_ERROR = re.compile(r"Trying to set parameter '(?P<name>[^']*)' to '(?P<value>.*)' of "
+                         r"type '(?P<given>\w+)', expecting type '(?P<wanted>[^']*)'")
+_VALUE_ERROR = re.compile(r'Invalid parameter value \((?P<value>.*)\) for parameter\. '
+                          r'Reason: (?P<reason>.*): (?P<name>[^:]*)$')
+_RANGE = re.compile(r'out of range Min: (?P<low>\S+), Max: (?P<high>\S+), value')
+
+
+def parameter_error_line(error: Exception) -> str:
+    """
+    Return one line for an rclpy parameter exception raised while declaring a parameter.
+
+    ``-p k1:=-1.0`` gives ``parameter k1 = -1.0: out of range [1e-06, 100.0]``; ``-p k1:=1``
+    gives ``parameter k1 = 1: is INTEGER, must be DOUBLE (write 1.0)``.
+    """
+    text = ' '.join(str(error).split())
+    match = _TYPE_ERROR.search(text)
+    if match:
+        hint = ''
+        if match['given'] == 'INTEGER' and match['wanted'] == 'DOUBLE':
+            hint = f' (write {match["value"]}.0)'
+        return (f'parameter {match["name"]} = {match["value"]}: is {match["given"]}, must be '
+                f'{match["wanted"]}{hint}')
+    match = _VALUE_ERROR.search(text)
+    if match:
+        reason = match['reason']
+        bounds = _RANGE.search(reason)
+        if bounds:
+            reason = f'out of range [{bounds["low"]}, {bounds["high"]}]'
+        return f'parameter {match["name"]} = {match["value"]}: {reason}'
+    return f'parameter error: {text}'
+
+
 def main(args: Optional[list] = None) -> int:
     """Entry point of ``ros2 run quad_plant plant_node``."""
-    return run_node(PlantNode, args, on_shutdown=lambda node: node.get_logger().info(
+    return run_node(make_plant, args, on_shutdown=lambda node: node.get_logger().info(
         node.summary()))
 
 

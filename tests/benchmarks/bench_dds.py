@@ -68,6 +68,15 @@ def _qos() -> Any:
                       durability=DurabilityPolicy.VOLATILE)
 
 
+def _executor() -> Any:
+    """SingleThreadedExecutor; $BENCH_EXECUTOR=events tries rclpy's EventsExecutor instead."""
+    if os.environ.get('BENCH_EXECUTOR') == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    from rclpy.executors import SingleThreadedExecutor
+    return SingleThreadedExecutor()
+
+
 def _spin_until_shutdown(executor: Any, keep_going: Any) -> None:
     from rclpy.executors import ExternalShutdownException
     try:
@@ -96,7 +105,7 @@ def role_pong() -> int:
         pub.publish(reply)
 
     node.create_subscription(Imu, PING_TOPIC, on_ping, _qos())
-    executor = SingleThreadedExecutor()
+    executor = _executor()
     executor.add_node(node)
     print(READY, flush=True)
     _spin_until_shutdown(executor, rclpy.ok)
@@ -152,7 +161,7 @@ def role_ping(burst_s: float, paced_s: float, rate: float) -> int:
         send()
 
     sub = node.create_subscription(JointState, PONG_TOPIC, on_pong, _qos())
-    executor = SingleThreadedExecutor()
+    executor = _executor()
     executor.add_node(node)
     result: dict[str, Any] = {}
     from rclpy.executors import ExternalShutdownException
@@ -169,6 +178,7 @@ def role_ping(burst_s: float, paced_s: float, rate: float) -> int:
             replies0 = state['replies']
             # The timer exists only while pacing: a bare back-to-back loop has no timer.
             timer = node.create_timer(1.0 / rate, on_timer) if mode == 'paced' else None
+            state['wall0'] = time.time()
             t0 = time.monotonic()
             if mode in ('burst', 'warmup') and state['outstanding'] is None:
                 send()
@@ -180,6 +190,7 @@ def role_ping(burst_s: float, paced_s: float, rate: float) -> int:
                     send()
             state['mode'] = 'idle'
             elapsed = time.monotonic() - t0
+            state['wall1'] = time.time()
             if timer is not None:
                 node.destroy_timer(timer)
             # let the last reply of the phase in, not counted
@@ -193,6 +204,7 @@ def role_ping(burst_s: float, paced_s: float, rate: float) -> int:
         elapsed, replies = run_phase('burst', burst_s)
         burst = sorted(state['rtts'])
         result['burst'] = {'seconds': elapsed, 'round_trips': len(burst),
+                           'wall_window': [state['wall0'], state['wall1']],
                            'round_trips_per_s': len(burst) / elapsed,
                            **_stats_ms(burst)}
         state['busy'] = 0
@@ -275,6 +287,7 @@ def imu_gap_stats(stamps: list[int], period: float) -> dict[str, Any]:
     span = (stamps[-1] - stamps[0]) * 1e-9
     expected = round(span / period) + 1
     return out | {
+        'first_stamp_s': stamps[0] * 1e-9, 'last_stamp_s': stamps[-1] * 1e-9,
         'span_s': span, 'expected': expected, 'deficit': expected - len(stamps),
         'gaps_over_1_5_periods': len(long_gaps),
         'missed_cycles': sum(round(g / period) - 1 for g in long_gaps),
@@ -310,7 +323,15 @@ def run_pingpong(domain: int, burst_s: float, paced_s: float, rate: float) -> di
                                 env)
         if ping.wait(burst_s + paced_s + 60.0) is None:
             ping.stop()
-        return _result_of(ping)
+        result = _result_of(ping)
+        burst = result.get('burst')
+        if burst and burst['round_trips']:
+            w0, w1 = burst['wall_window']
+            burst['cpu_us_per_round_trip'] = {
+                name: (1e6 * cpu / burst['round_trips'] if cpu is not None else None)
+                for name, cpu in (('ping', ping.cpu_between(w0, w1)),
+                                  ('pong', pong.cpu_between(w0, w1)))}
+        return result
     finally:
         if ping is not None:
             ping.stop()
@@ -360,13 +381,14 @@ def _start_controller(env: dict[str, str], params: dict[str, Any],
     return ctl
 
 
-def run_lockstep(domain: int, sim_time: float,
-                 profile_dir: Optional[str] = None) -> dict[str, Any]:
+def run_lockstep(domain: int, sim_time: float, profile_dir: Optional[str] = None,
+                 controller_params: Optional[dict[str, Any]] = None) -> dict[str, Any]:
     """One lockstep run; control steps per second between the first and last progress line."""
     env = benchlib.ros_env(domain)
     prof = (lambda name: os.path.join(profile_dir, f'{name}.prof')) if profile_dir else \
         (lambda name: None)
-    ctl = _start_controller(env, {'use_sim_time': 'true'}, prof('controller'))
+    ctl = _start_controller(env, controller_params or {'use_sim_time': 'true'},
+                            prof('controller'))
     plant = None
     try:
         plant = benchlib.Process('plant', _node_cmd(
@@ -400,6 +422,14 @@ def run_lockstep(domain: int, sim_time: float,
         out['steps'] = stopped['commands']
     out['steps_per_s'] = out['steps'] / out['wall_s']
     out['real_time_factor'] = out['steps_per_s'] / per_sim_s
+    if len(progress) >= 3:
+        # CPU per control step of each node, from its /proc samples between the first and the
+        # second-to-last progress line (the process is still sampled there).
+        (w0, s0), (w1, s1) = progress[0], progress[-2]
+        steps = per_sim_s * (s1 - s0)
+        out['cpu_us_per_step'] = {
+            p.name: (1e6 * cpu / steps if cpu is not None else None)
+            for p, cpu in ((plant, plant.cpu_between(w0, w1)), (ctl, ctl.cpu_between(w0, w1)))}
     return out
 
 
@@ -433,6 +463,12 @@ def run_realtime(domain: int, duration: float, rate: float) -> dict[str, Any]:
            'controller_exit': ctl.proc.returncode, **parsed, 'probe': probe_result}
     if 'stopped' not in parsed:
         out['error'] = 'no "plant stopped" line:\n' + plant_text[-2000:]
+    elif 'first_stamp_s' in probe_result and 'started_wall' in parsed:
+        # The plant publishes from its start; subscribers see it once discovery is done.
+        out['probe_first_message_after_plant_start_s'] = (probe_result['first_stamp_s']
+                                                          - parsed['started_wall'])
+        out['plant_commands_per_probe_state'] = (parsed['stopped']['commands']
+                                                 / max(probe_result['received'], 1))
     return out
 
 
@@ -452,6 +488,13 @@ def profile_lockstep(domain: int, sim_time: float, top: int = 25) -> dict[str, A
                 print(f'\n===== {name}: top {top} by {key} =====')
                 pstats.Stats(path).strip_dirs().sort_stats(key).print_stats(top)
     return result
+
+
+def _cpu_text(cpu: Optional[dict[str, Optional[float]]]) -> str:
+    if not cpu:
+        return 'n/a'
+    return ', '.join(f'{k} {v:.0f} us' if v is not None else f'{k} n/a'
+                     for k, v in cpu.items())
 
 
 def _mean(*values: Optional[float]) -> Optional[float]:
@@ -492,6 +535,8 @@ def collect(quick: bool = False, domain_base: int = DEFAULT_DOMAIN_BASE) -> dict
         return _mean(*(p.get(key, {}).get(field) for p in (ping_a, ping_b)))
 
     floor_rate = ping('burst', 'round_trips_per_s')
+    floor_cpu = {k: _mean(*(p.get('burst', {}).get('cpu_us_per_round_trip', {}).get(k)
+                            for p in (ping_a, ping_b))) for k in ('ping', 'pong')}
     floor = {f: ping('paced', f) for f in ('p50_ms', 'p99_ms', 'max_ms')}
     details['floor'] = {'round_trips_per_s': floor_rate, **{f'paced_{k}': v
                                                              for k, v in floor.items()}}
@@ -507,7 +552,9 @@ def collect(quick: bool = False, domain_base: int = DEFAULT_DOMAIN_BASE) -> dict
             note=(f'{sim_time:g} s simulated, {st["commands"]} commands, '
                   f'{st["lockstep_timeouts"]} lockstep timeouts, real-time factor '
                   f'{lockstep["real_time_factor"]:.2f}; plant-measured step round trip p50 '
-                  f'{st["latency_p50_ms"]:.2f} ms p99 {st["latency_p99_ms"]:.2f} ms')))
+                  f'{st["latency_p50_ms"]:.2f} ms p99 {st["latency_p99_ms"]:.2f} ms; '
+                  f'CPU per step: {_cpu_text(lockstep.get("cpu_us_per_step"))} '
+                  f'(ping-pong per round trip: {_cpu_text(floor_cpu)})')))
     else:
         rows.append(benchlib.error_row('dds.lockstep_steps_per_s', 'DDS lockstep control '
                                        'steps/s', lockstep.get('error', '?')[:300],
@@ -523,7 +570,9 @@ def collect(quick: bool = False, domain_base: int = DEFAULT_DOMAIN_BASE) -> dict
                 stopped[f'latency_{field}_ms'], floor[f'{field}_ms'], ref_paced,
                 lower_is_better=True, target=target,
                 check=(lambda ours, _r: ours < TARGET_P99_MS) if target else None,
-                note=(f'{stopped["commands"]} commands in {duration:g} s, '
+                note=(f'{stopped["commands"]} commands in {duration:g} s (first state '
+                      f'seen {realtime.get("probe_first_message_after_plant_start_s", 0):.1f}'
+                      ' s after the plant started: discovery), '
                       f'{stopped["failsafe_entries"]} failsafe entries (start-up), '
                       f'/diagnostics at the end: p50 '
                       f'{probe.get("plant_diagnostics", {}).get("latency_p50_ms", "?")} '
@@ -543,15 +592,6 @@ def collect(quick: bool = False, domain_base: int = DEFAULT_DOMAIN_BASE) -> dict
         rows.append(benchlib.row(
             'dds.realtime_late_cycles', f'DDS realtime {rate:g} Hz gaps > 1.5 periods', '',
             probe['gaps_over_1_5_periods']))
-        if stopped:
-            updates = probe.get('controller_diagnostics', {}).get('updates', '?')
-            rows.append(benchlib.row(
-                'dds.realtime_answered_percent', f'DDS realtime {rate:g} Hz states answered',
-                '%', 100.0 * stopped['commands'] / max(probe['received'], 1),
-                note=(f'{stopped["commands"]} commands reached the plant for '
-                      f'{probe["received"]} imu states the probe saw; the controller '
-                      f'reported {updates} updates in its last /diagnostics (it subscribes '
-                      'imu best-effort, depth 10: a state it is too late for is dropped)')))
     else:
         rows.append(benchlib.error_row('dds.realtime_missed_cycles',
                                        f'DDS realtime {rate:g} Hz missed cycles',
@@ -564,6 +604,7 @@ def main(argv: Optional[list[str]] = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     p.add_argument('--quick', action='store_true')
     p.add_argument('--json', metavar='PATH')
+    p.add_argument('--no-table', action='store_true')
     p.add_argument('--domain-base', type=int, default=DEFAULT_DOMAIN_BASE)
     p.add_argument('--profile-lockstep', action='store_true')
     p.add_argument('--sim-time', type=float, default=10.0, help='with --profile-lockstep')
@@ -586,7 +627,8 @@ def main(argv: Optional[list[str]] = None) -> int:
         return 0
     return benchlib.standalone(lambda quick: collect(quick, a.domain_base),
                                __doc__.strip().splitlines()[0],
-                               ['--quick'] * a.quick + (['--json', a.json] if a.json else []))
+                               ['--quick'] * a.quick + (['--json', a.json] if a.json else [])
+                               + ['--no-table'] * a.no_table)
 
 
 if __name__ == '__main__':

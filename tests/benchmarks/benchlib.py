@@ -192,12 +192,14 @@ def standalone(collect: Callable[[bool], dict[str, Any]], description: str,
     parser = argparse.ArgumentParser(description=description)
     parser.add_argument('--quick', action='store_true', help='shorter runs (development)')
     parser.add_argument('--json', metavar='PATH', help='write rows and details as JSON')
+    parser.add_argument('--no-table', action='store_true', help='do not print the rows')
     args = parser.parse_args(argv)
     result = collect(args.quick)
-    print(table(result['rows']))
-    text = notes(result['rows'])
-    if text:
-        print(text)
+    if not args.no_table:
+        print(table(result['rows']))
+        text = notes(result['rows'])
+        if text:
+            print(text)
     if args.json:
         write_json(args.json, result)
     return 0
@@ -246,6 +248,36 @@ class Process:
                          for s, label in ((self.proc.stdout, 'out'), (self.proc.stderr, 'err'))]
         for thread in self._threads:
             thread.start()
+        self.cpu_samples: list[tuple[float, float]] = []  # (wall time.time(), CPU s)
+        self._sampler = threading.Thread(target=self._sample_cpu, daemon=True)
+        self._sampler.start()
+
+    def _sample_cpu(self) -> None:
+        """Sample the process's user + system CPU time (/proc/<pid>/stat) every 50 ms."""
+        path = f'/proc/{self.proc.pid}/stat'
+        tick = os.sysconf('SC_CLK_TCK')
+        while self.proc.poll() is None:
+            try:
+                with open(path, encoding='ascii') as stream:
+                    fields = stream.read().rsplit(')', 1)[1].split()
+                self.cpu_samples.append((time.time(), (int(fields[11]) + int(fields[12]))
+                                         / tick))
+            except (OSError, IndexError, ValueError):
+                break
+            time.sleep(0.05)
+
+    def cpu_between(self, t0: float, t1: float) -> Optional[float]:
+        """CPU seconds the process used between wall times t0 and t1 (from the samples)."""
+        samples = list(self.cpu_samples)
+
+        def at(t: float) -> Optional[float]:
+            for (ta, ca), (tb, cb) in zip(samples, samples[1:]):
+                if ta <= t <= tb:
+                    return ca + (cb - ca) * (t - ta) / (tb - ta) if tb > ta else ca
+            return None
+
+        a, b = at(t0), at(t1)
+        return None if a is None or b is None else b - a
 
     def _read(self, stream: Any, label: str) -> None:
         for line in stream:

@@ -30,9 +30,11 @@ import datetime
 import json
 import os
 from pathlib import Path
+import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from typing import Any, Optional
 
@@ -55,33 +57,50 @@ def run_one(name: str, script: str, domain: int, timeout: float, quick: bool,
             domain_base: int, workdir: str) -> tuple[Optional[dict[str, Any]], str, float]:
     """Run one benchmark script; return (its JSON or None, error text, wall seconds)."""
     out = os.path.join(workdir, f'{name}.json')
-    argv = [sys.executable, str(HERE / script), '--json', out] + (['--quick'] if quick else [])
+    argv = [sys.executable, str(HERE / script), '--json', out, '--no-table'] + \
+        (['--quick'] if quick else [])
     if name == 'dds':
         argv += ['--domain-base', str(domain_base)]
     env = benchlib.ros_env(domain)
     env['PYTHONWARNINGS'] = 'ignore::DeprecationWarning'
     t0 = time.monotonic()
-    print(f'== {name}: {" ".join(argv[1:2])} (ROS_DOMAIN_ID {domain})', flush=True)
+    print(f'== {name}: {script} (ROS_DOMAIN_ID {domain})', flush=True)
+    tail: list[str] = []
+    proc = subprocess.Popen(argv, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, bufsize=1,
+                            start_new_session=True)
+
+    def relay() -> None:
+        for line in proc.stdout:
+            print(f'   {line.rstrip()}', flush=True)
+            tail.append(line.rstrip())
+            del tail[:-30]
+
+    reader = threading.Thread(target=relay, daemon=True)
+    reader.start()
+    error = ''
     try:
-        # Output goes straight to ours (progress lines); the numbers come back as JSON.
-        proc = subprocess.run(argv, env=env, stdin=subprocess.DEVNULL, timeout=timeout,
-                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        wall = time.monotonic() - t0
-        # Its own table is printed again in ours: show only its progress lines.
-        text = proc.stdout
-        progress = text.split('\nmetric ', 1)[0] if '\nmetric ' in text else \
-            text if not text.startswith('metric ') else ''
-        if progress.strip():
-            print(progress.rstrip(), flush=True)
-        if proc.returncode != 0 or not os.path.exists(out):
-            return None, f'exit code {proc.returncode}: {text.strip()[-1500:]}', wall
-    except subprocess.TimeoutExpired as error:
-        partial = error.stdout or ''
-        if isinstance(partial, bytes):
-            partial = partial.decode(errors='replace')
-        return None, f'timed out after {timeout:g} s: {partial.strip()[-1500:]}', \
-            time.monotonic() - t0
-    print(f'   {name}: {wall:.1f} s', flush=True)
+        proc.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        error = f'timed out after {timeout:g} s'
+        # SIGINT first: the benchmark stops the nodes it started; then the whole group.
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=30.0)
+        except subprocess.TimeoutExpired:
+            pass
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+        proc.wait()
+    reader.join(timeout=10.0)
+    wall = time.monotonic() - t0
+    if not error and (proc.returncode != 0 or not os.path.exists(out)):
+        error = f'exit code {proc.returncode}'
+    if error:
+        return None, f'{error}: ' + ' | '.join(tail[-8:]), wall
+    print(f'   ({name}: {wall:.0f} s)', flush=True)
     with open(out, encoding='utf-8') as stream:
         return json.load(stream), '', wall
 

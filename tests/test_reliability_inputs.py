@@ -1,0 +1,731 @@
+"""
+Reliability, part 1: bad input and bad parameters never crash a node or reach the motors.
+
+In-process (the nodes are built in this process, in a private rclpy Context on the test's own
+ROS_DOMAIN_ID, and never spun: the tests call the subscriber callbacks and timers directly and
+capture what each publisher is given):
+
+- property-based (hypothesis, 200 examples per callback): plant ``motor_command`` and
+  controller ``imu`` / ``attitude_setpoint`` / ``attitude_trajectory`` get random and extreme
+  messages (NaN, Inf, huge, subnormal, empty and odd-length arrays, random and duplicate
+  names, random stamps); nothing raises, every number published is finite, a bad message is
+  counted under its kind with its reason in ``last_error``, and the controller still answers a
+  good IMU message with a finite command afterwards;
+- each kind of bad input once, deterministically: its counter in /diagnostics, its reason in
+  ``last_error`` and one throttled log line per kind;
+- the failsafe (hover and off) and the stale-state detection, both recovering on their own;
+- run-time parameter changes: unknown law, negative or NaN gains, malformed or missing
+  ``fuzzy_file`` (the loaded one is kept), read-only ``vehicle_file``, bad failsafe name.
+
+As processes: every bad start-up parameter is one line on stderr starting ``error: parameter``,
+exit code 2, no traceback.
+"""
+
+from __future__ import annotations
+
+import array
+from contextlib import contextmanager
+import math
+import time
+from typing import Any, Iterator
+
+from hypothesis import given, HealthCheck, settings, strategies as st
+import numpy as np
+import pytest
+import ros_processes
+
+launcher = ros_processes.launcher  # fixture
+
+ROTORS = ('rotor_1', 'rotor_2', 'rotor_3', 'rotor_4')
+AXES = ('roll', 'pitch', 'yaw')
+EXAMPLES = 200
+PROPERTY = settings(max_examples=EXAMPLES, deadline=None, database=None,
+                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+
+# -- strategies ----------------------------------------------------------------------------
+EXTREMES = [0.0, -0.0, 1.0, -1.0, math.pi, -math.pi, 1.3, 1.5, 2.0, 1e6, -1e6, 1e300, -1e300,
+            1.7976931348623157e308, -1.7976931348623157e308, 5e-324, math.nan, math.inf,
+            -math.inf]
+numbers = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.sampled_from(EXTREMES),
+                    st.floats(-10.0, 10.0))
+small = st.floats(-1.0, 1.0)
+int32 = st.integers(-2**31, 2**31 - 1)
+uint32 = st.integers(0, 2**32 - 1)
+stamps = st.tuples(st.one_of(int32, st.integers(0, 2**31 - 1)), uint32)
+names = st.one_of(st.sampled_from(ROTORS + AXES + ('', 'rotor_5', 'ROLL', 'x')),
+                  st.text(max_size=12))
+
+
+def float_lists(max_size: int = 8) -> Any:
+    return st.lists(numbers, max_size=max_size)
+
+
+def _stamp(message: Any, stamp: tuple[int, int]) -> None:
+    message.header.stamp.sec, message.header.stamp.nanosec = stamp
+
+
+@st.composite
+def motor_commands(draw: Any) -> Any:
+    """Random rotor JointStates: valid ones, permuted names, wrong names/lengths, NaN."""
+    from sensor_msgs.msg import JointState
+    message = JointState()
+    _stamp(message, draw(stamps))
+    kind = draw(st.sampled_from(['valid', 'permuted', 'random']))
+    if kind == 'valid':
+        message.effort = draw(st.lists(numbers, min_size=4, max_size=4))
+    elif kind == 'permuted':
+        message.name = draw(st.permutations(ROTORS))
+        message.effort = draw(st.lists(numbers, min_size=4, max_size=4))
+    else:
+        message.name = draw(st.lists(names, max_size=6))
+        message.effort = draw(float_lists(6))
+    message.velocity = draw(float_lists(6))
+    message.position = draw(float_lists(3))
+    return message
+
+
+def command_is_valid(message: Any) -> bool:
+    """Oracle, written independently of the node: may the plant apply this command?"""
+    names, efforts = list(message.name), list(message.effort)
+    if names:
+        shape = sorted(names) == sorted(ROTORS) and len(efforts) == len(names)
+    else:
+        shape = len(efforts) == 4
+    return shape and all(math.isfinite(v) for v in efforts)
+
+
+def unit_quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, ...]:
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy)
+
+
+@st.composite
+def imu_messages(draw: Any) -> Any:
+    """Random Imu: unit, scaled, zero and garbage quaternions; sane and absurd rates."""
+    from sensor_msgs.msg import Imu
+    message = Imu()
+    _stamp(message, draw(stamps))
+    kind = draw(st.sampled_from(['unit', 'scaled', 'random']))
+    if kind == 'random':
+        quaternion = draw(st.tuples(numbers, numbers, numbers, numbers))
+    else:
+        quaternion = unit_quaternion(*draw(st.tuples(
+            st.floats(-math.pi, math.pi), st.floats(-1.56, 1.56), st.floats(-math.pi, math.pi))))
+        if kind == 'scaled':
+            scale = draw(st.one_of(st.floats(0.0, 3.0), st.sampled_from([0.0, 1e-200, 1e200])))
+            quaternion = tuple(v * scale for v in quaternion)
+    o = message.orientation
+    o.x, o.y, o.z, o.w = quaternion
+    rate = st.one_of(numbers, st.floats(-50.0, 50.0))
+    w = message.angular_velocity
+    w.x, w.y, w.z = draw(st.tuples(rate, rate, rate))
+    a = message.linear_acceleration
+    a.x, a.y, a.z = draw(st.tuples(numbers, numbers, numbers))
+    return message
+
+
+@st.composite
+def setpoints(draw: Any) -> Any:
+    from geometry_msgs.msg import Vector3Stamped
+    message = Vector3Stamped()
+    _stamp(message, draw(stamps))
+    v = message.vector
+    v.x, v.y, v.z = draw(st.tuples(numbers, numbers, numbers))
+    return message
+
+
+@st.composite
+def trajectories(draw: Any) -> Any:
+    """Random JointTrajectories, and well-formed ones (so the accepting path runs too)."""
+    from builtin_interfaces.msg import Duration
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    message = JointTrajectory()
+    _stamp(message, draw(stamps))
+    if draw(st.booleans()):  # well-formed, small angles
+        axes = draw(st.lists(st.sampled_from(AXES), min_size=1, max_size=3, unique=True))
+        count = draw(st.integers(1, 6))
+        steps = draw(st.lists(st.integers(1, 2 * 10**9), min_size=count, max_size=count))
+        rates = draw(st.booleans())
+        total = 0
+        for step in steps:
+            total += step
+            point = JointTrajectoryPoint()
+            point.positions = draw(st.lists(small, min_size=len(axes), max_size=len(axes)))
+            if rates:
+                point.velocities = draw(st.lists(small, min_size=len(axes),
+                                                 max_size=len(axes)))
+            point.time_from_start = Duration(sec=total // 10**9, nanosec=total % 10**9)
+            message.points.append(point)
+        message.joint_names = axes
+        return message
+    message.joint_names = draw(st.lists(names, max_size=4))
+    for _ in range(draw(st.integers(0, 5))):
+        point = JointTrajectoryPoint()
+        point.positions = draw(float_lists(4))
+        point.velocities = draw(float_lists(4))
+        point.accelerations = draw(float_lists(2))
+        point.time_from_start = Duration(sec=draw(int32), nanosec=draw(uint32))
+        message.points.append(point)
+    return message
+
+
+# -- in-process nodes ------------------------------------------------------------------------
+@contextmanager
+def private_context(domain_id: int) -> Iterator[Any]:
+    """An rclpy Context of this test only, on its own domain."""
+    rclpy = pytest.importorskip('rclpy')
+    context = rclpy.context.Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    try:
+        yield context
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+class Capture:
+    """Replaces ``publish`` of every publisher of a node: messages are kept, not sent."""
+
+    def __init__(self, node: Any) -> None:
+        from rclpy.publisher import Publisher
+        self.messages: list[tuple[str, Any]] = []
+        for publisher in list(vars(node).values()):
+            if isinstance(publisher, Publisher):
+                publisher.publish = self._keeper(publisher.topic_name)
+
+    def _keeper(self, topic: str) -> Any:
+        def keep(message: Any) -> None:
+            self.messages.append((topic, message))
+        return keep
+
+    def take(self) -> list[tuple[str, Any]]:
+        """Return and forget what was published since the last call."""
+        out, self.messages = self.messages, []
+        return out
+
+    def on(self, topic: str) -> list[Any]:
+        """Messages kept (and not yet taken) on topics ending in ``topic``."""
+        return [m for t, m in self.messages if t.endswith(topic)]
+
+
+class LogCapture:
+    """Stands in for a node's logger; keeps (level, text)."""
+
+    def __init__(self) -> None:
+        self.lines: list[tuple[str, str]] = []
+
+    def __getattr__(self, level: str) -> Any:
+        def log(text: str, **_: Any) -> bool:
+            self.lines.append((level, text))
+            return True
+        return log
+
+    def find(self, text: str) -> list[str]:
+        return [line for _, line in self.lines if text in line]
+
+
+def non_finite(message: Any, path: str = '') -> list[str]:
+    """Paths of every float field (nested, in arrays) of ``message`` that is NaN or Inf."""
+    bad = []
+    for field in message.get_fields_and_field_types():
+        value = getattr(message, field)
+        where = f'{path}.{field}' if path else field
+        if isinstance(value, float):
+            if not math.isfinite(value):
+                bad.append(f'{where}={value}')
+        elif hasattr(value, 'get_fields_and_field_types'):
+            bad.extend(non_finite(value, where))
+        elif isinstance(value, (list, tuple, array.array, np.ndarray)):
+            for index, item in enumerate(value):
+                if isinstance(item, (float, np.floating)):
+                    if not math.isfinite(item):
+                        bad.append(f'{where}[{index}]={item}')
+                elif hasattr(item, 'get_fields_and_field_types'):
+                    bad.extend(non_finite(item, f'{where}[{index}]'))
+    return bad
+
+
+def assert_all_finite(published: list[tuple[str, Any]], context: Any = '') -> None:
+    for topic, message in published:
+        bad = non_finite(message)
+        assert not bad, f'{topic} published non-finite {bad} after {context}'
+
+
+def diagnostic_values(published: list[tuple[str, Any]]) -> dict[str, str]:
+    """Key/values of the last DiagnosticArray among ``published`` (its status 0)."""
+    arrays = [m for t, m in published if t == '/diagnostics']
+    assert arrays, 'no /diagnostics published'
+    status = arrays[-1].status[0]
+    values = {kv.key: kv.value for kv in status.values}
+    values['level'] = int.from_bytes(status.level, 'little') if isinstance(
+        status.level, bytes) else int(status.level)
+    values['message'] = status.message
+    return values
+
+
+def plant_node(context: Any, **parameters: Any) -> Any:
+    from quad_plant.plant_node import make_plant
+    from rclpy.parameter import Parameter
+    return make_plant(context=context, parameter_overrides=[
+        Parameter(k, value=v) for k, v in parameters.items()])
+
+
+def controller_node(context: Any, **parameters: Any) -> Any:
+    from quad_control.controller_node import make_controller
+    from rclpy.parameter import Parameter
+    return make_controller(context=context, parameter_overrides=[
+        Parameter(k, value=v) for k, v in parameters.items()])
+
+
+class ImuSource:
+    """Good IMU messages at 500 Hz stamps, level attitude (what the plant publishes)."""
+
+    def __init__(self) -> None:
+        self.stamp_ns = 1_000_000_000_000
+
+    def next(self, roll: float = 0.0, rates: tuple[float, float, float] = (0.0, 0.0, 0.0)
+             ) -> Any:
+        from sensor_msgs.msg import Imu
+        self.stamp_ns += 2_000_000
+        message = Imu()
+        message.header.stamp.sec, message.header.stamp.nanosec = divmod(self.stamp_ns, 10**9)
+        o = message.orientation
+        o.x, o.y, o.z, o.w = unit_quaternion(roll, 0.0, 0.0)
+        w = message.angular_velocity
+        w.x, w.y, w.z = rates
+        return message
+
+
+def good_command(voltage: float = 6.0) -> Any:
+    from sensor_msgs.msg import JointState
+    message = JointState()
+    message.name = list(ROTORS)
+    message.effort = [voltage] * 4
+    return message
+
+
+# -- property-based: nothing raises, nothing non-finite goes out --------------------------------
+@pytest.mark.integration
+def test_plant_motor_command_property(ros_domain_id: int) -> None:
+    with private_context(ros_domain_id) as context:
+        node = plant_node(context)
+        capture = Capture(node)
+        outcomes = {'applied': 0, 'rejected': 0}
+        try:
+            @PROPERTY
+            @given(message=motor_commands())
+            def check(message: Any) -> None:
+                received, bad = node.commands_received, node.bad_commands
+                node._on_command(message)
+                outcomes['applied' if command_is_valid(message) else 'rejected'] += 1
+                if command_is_valid(message):
+                    assert node.commands_received == received + 1, message
+                    motor = node.vehicle.motor
+                    assert all(motor.voltage_min <= v <= motor.voltage_max
+                               for v in node.voltages)
+                else:
+                    assert node.bad_commands == bad + 1, message
+                    assert node.last_error.startswith('rejected motor command ('), \
+                        node.last_error
+                node._realtime_tick()
+                node._publish_diagnostics()
+                published = capture.take()
+                assert_all_finite(published, message)
+                assert any(t.endswith('imu') for t, _ in published)
+            check()
+            print(f'motor_command: {outcomes}')
+            assert min(outcomes.values()) >= EXAMPLES // 10, outcomes  # both paths exercised
+            values = diagnostic_values(_diagnostics_now(node, capture))
+            total = sum(int(values[f'rejected_{k}']) for k in
+                        ('unknown_name', 'names', 'length', 'non_finite'))
+            assert total == node.bad_commands == int(values['bad_commands']) > 0
+        finally:
+            node.destroy_node()
+
+
+def _diagnostics_now(node: Any, capture: Capture) -> list[tuple[str, Any]]:
+    node._publish_diagnostics()
+    return capture.take()
+
+
+@pytest.mark.integration
+def test_controller_callbacks_property(ros_domain_id: int) -> None:
+    """imu, attitude_setpoint and attitude_trajectory: 200 random messages each."""
+    with private_context(ros_domain_id) as context:
+        node = controller_node(context)
+        capture = Capture(node)
+        source = ImuSource()
+
+        def still_controls(after: Any) -> None:
+            updates = node.updates
+            node._on_imu(source.next())
+            node._check_stale()
+            node._publish_diagnostics()
+            published = capture.take()
+            assert_all_finite(published, after)
+            assert node.updates == updates + 1, f'no command for a good IMU after {after}'
+            commands = [m for t, m in published if t.endswith('motor_command')]
+            assert len(commands) == 1 and len(commands[0].effort) == 4
+
+        try:
+            for name, callback, strategy in (('imu', node._on_imu, imu_messages()),
+                                             ('setpoint', node._on_setpoint, setpoints()),
+                                             ('trajectory', node._on_trajectory,
+                                              trajectories())):
+                outcomes = {'accepted': 0, 'rejected': 0}
+
+                @PROPERTY
+                @given(message=strategy)
+                def check(message: Any) -> None:
+                    rejected = dict(node.rejected)
+                    callback(message)
+                    published = capture.take()
+                    assert_all_finite(published, message)
+                    if node.rejected != rejected:
+                        outcomes['rejected'] += 1
+                        assert node.last_error.startswith(f'rejected {name} ('), \
+                            node.last_error
+                    else:
+                        outcomes['accepted'] += 1
+                    still_controls(message)
+                check()
+                print(f'{name}: {outcomes}')
+                assert min(outcomes.values()) >= EXAMPLES // 10, (name, outcomes)
+            values = diagnostic_values(_diagnostics_now(node, capture))
+            for source_name in ('imu', 'setpoint', 'trajectory'):
+                kinds = sum(int(v) for k, v in values.items()
+                            if k.startswith(f'rejected_{source_name}_'))
+                assert kinds == int(values[f'rejected_{source_name}']) > 0, values
+        finally:
+            node.destroy_node()
+
+
+# -- each kind of bad input, deterministically ---------------------------------------------------
+@pytest.mark.integration
+def test_plant_bad_commands_are_counted_per_kind(ros_domain_id: int) -> None:
+    from sensor_msgs.msg import JointState
+    cases = {
+        'unknown_name': (['rotor_1', 'rotor_2', 'rotor_3', 'propeller'], [6.0] * 4),
+        'names': (['rotor_1', 'rotor_1', 'rotor_3', 'rotor_4'], [6.0] * 4),
+        'length': ([], [6.0, 6.0, 6.0]),
+        'non_finite': ([], [6.0, math.nan, 6.0, math.inf]),
+    }
+    with private_context(ros_domain_id) as context:
+        node = plant_node(context)
+        capture = Capture(node)
+        log = LogCapture()
+        node.get_logger = lambda: log
+        try:
+            node._on_command(good_command(7.0))
+            for kind, (joint_names, efforts) in cases.items():
+                message = JointState(name=joint_names, effort=efforts)
+                for _ in range(50):  # a flood of one kind: one log line (throttled)
+                    node._on_command(message)
+                assert node.rejected[kind] == 50
+                assert node.last_error.startswith(f'rejected motor command ({kind})')
+                assert len(log.find(f'({kind})')) == 1, log.lines
+            assert node.voltages == [7.0] * 4, 'a bad command replaced the good one'
+            node._on_command(good_command(1e9))  # finite but beyond the supply: clamped
+            assert node.voltages == [node.vehicle.motor.voltage_max] * 4
+            values = diagnostic_values(_diagnostics_now(node, capture))
+            for kind in cases:
+                assert values[f'rejected_{kind}'] == '50', values
+            assert values['bad_commands'] == '200' and values['clamped_commands'] == '1'
+            assert 'clamped' in values['last_error']
+            print('plant last_error:', values['last_error'])
+        finally:
+            node.destroy_node()
+
+
+@pytest.mark.integration
+def test_controller_bad_inputs_are_counted_per_kind(ros_domain_id: int) -> None:
+    from builtin_interfaces.msg import Duration
+    from geometry_msgs.msg import Vector3Stamped
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    def trajectory(joint_names: list[str], rows: list[tuple[float, list[float], list[float]]]
+                   ) -> JointTrajectory:
+        message = JointTrajectory(joint_names=joint_names)
+        for t, positions, velocities in rows:
+            sec, nanosec = divmod(round(t * 1e9), 10**9)
+            message.points.append(JointTrajectoryPoint(
+                positions=positions, velocities=velocities,
+                time_from_start=Duration(sec=sec, nanosec=nanosec)))
+        return message
+
+    source = ImuSource()
+    nan_imu = source.next()
+    nan_imu.angular_velocity.x = math.nan
+    zero_imu = source.next()
+    zero_imu.orientation.w = 0.0
+    half_imu = source.next()
+    half_imu.orientation.w = 0.5
+    spin_imu = source.next(rates=(5e3, 0.0, 0.0))
+    imu_cases = {'non_finite': nan_imu, 'quaternion': zero_imu, 'rates': spin_imu}
+    trajectory_cases = {
+        'empty': trajectory(['roll'], []),
+        'joint_names': trajectory(['roll', 'elevator'], [(1.0, [0.1, 0.1], [])]),
+        'lengths': trajectory(['roll', 'yaw'], [(1.0, [0.1], [])]),
+        'times': trajectory(['roll'], [(1.0, [0.1], []), (1.0, [0.2], [])]),
+        'non_finite': trajectory(['pitch'], [(1.0, [math.inf], [])]),
+        'tilt': trajectory(['roll'], [(1.0, [1.4], [])]),
+        'limits': trajectory(['yaw'], [(1.0, [0.1], [1e6])]),
+    }
+    with private_context(ros_domain_id) as context:
+        node = controller_node(context)
+        capture = Capture(node)
+        log = LogCapture()
+        node.get_logger = lambda: log
+        try:
+            for kind, message in imu_cases.items():
+                for _ in range(20):
+                    node._on_imu(message)
+                assert node.rejected_kinds[f'imu_{kind}'] == 20, kind
+                assert node.last_error.startswith(f'rejected imu ({kind})'), node.last_error
+                assert len(log.find(f'rejected imu ({kind})')) == 1, log.lines
+            node._on_imu(half_imu)
+            assert node.rejected_kinds['imu_quaternion'] == 21
+            assert not capture.on('motor_command'), 'a bad IMU message was answered'
+            for kind, message in trajectory_cases.items():
+                node._on_trajectory(message)
+                assert node.rejected_kinds[f'trajectory_{kind}'] == 1, (kind, node.last_error)
+                assert node.last_error.startswith(f'rejected trajectory ({kind})')
+                assert log.find(f'rejected trajectory ({kind})'), log.lines
+            assert node.pending_trajectory is None, 'a rejected trajectory was taken'
+            bad = Vector3Stamped()
+            bad.vector.x = math.nan
+            node._on_setpoint(bad)
+            assert node.rejected_kinds['setpoint_non_finite'] == 1
+            # beyond the limits: clamped (roll/pitch) and wrapped (yaw), then tracked
+            steep = Vector3Stamped()
+            steep.vector.x, steep.vector.y, steep.vector.z = 3.0, -2.0, 7.0
+            node._on_setpoint(steep)
+            node._on_imu(source.next())
+            reference = capture.on('attitude_reference')[-1].vector
+            assert (reference.x, reference.y) == (1.3, -1.3)
+            assert reference.z == pytest.approx(7.0 - 2 * math.pi)
+            assert log.find('setpoint accepted: roll 1.300000 pitch -1.300000')
+            assert node.clamped_setpoints == 1 and node.wrapped_setpoints == 1
+            values = diagnostic_values(_diagnostics_now(node, capture))
+            assert values['rejected_imu'] == '61' and values['rejected_trajectory'] == '7'
+            assert values['rejected_setpoint'] == '1' and values['clamped_setpoints'] == '1'
+            assert values['rejected_imu_rates'] == '20' and values['rejected_trajectory_tilt'] \
+                == '1'
+            print('controller last_error:', values['last_error'])
+        finally:
+            node.destroy_node()
+
+
+# -- failsafe and stale state, in-process --------------------------------------------------------
+@pytest.mark.integration
+@pytest.mark.parametrize('failsafe', ['hover', 'off'])
+def test_plant_failsafe_and_recovery(ros_domain_id: int, failsafe: str) -> None:
+    with private_context(ros_domain_id) as context:
+        node = plant_node(context, failsafe=failsafe, command_timeout=0.05)
+        capture = Capture(node)
+        try:
+            node._on_command(good_command(7.0))
+            for _ in range(2):  # the first tick only sets the time origin
+                node._realtime_tick()
+                time.sleep(0.005)
+            assert not node.failsafe_active
+            assert list(capture.on('rotor_speeds')[-1].effort) == [7.0] * 4
+            capture.take()
+            time.sleep(0.08)  # commands go stale
+            node._realtime_tick()
+            published = capture.take()
+            expected = (node.sim.hover_voltage if failsafe == 'hover'
+                        else node.vehicle.motor.voltage_min)
+            values = diagnostic_values(published)  # published at once, not at the next second
+            assert values['level'] == 1 and values['failsafe'] == 'true', values
+            assert values['message'] == f'failsafe {failsafe}: motor commands stale'
+            assert values['failsafe_entries'] == '1'
+            node._realtime_tick()
+            rotor = [m for t, m in capture.take() if t.endswith('rotor_speeds')][-1]
+            assert list(rotor.effort) == [expected] * 4
+            node._on_command(good_command(6.5))  # commands are back
+            time.sleep(0.005)
+            node._realtime_tick()
+            published = capture.take()
+            values = diagnostic_values(published)
+            assert values['level'] == 0 and values['failsafe'] == 'false', values
+            rotor = [m for t, m in published if t.endswith('rotor_speeds')][-1]
+            assert list(rotor.effort) == [6.5] * 4
+        finally:
+            node.destroy_node()
+
+
+@pytest.mark.integration
+def test_controller_stale_state_and_recovery(ros_domain_id: int) -> None:
+    with private_context(ros_domain_id) as context:
+        node = controller_node(context, state_timeout=0.05)
+        capture = Capture(node)
+        source = ImuSource()
+        try:
+            node._on_imu(source.next())
+            node._check_stale()
+            assert not node.stale
+            time.sleep(0.08)
+            node._check_stale()
+            values = diagnostic_values(capture.take())  # published at the transition
+            assert node.stale and values['level'] == 1 and values['stale'] == 'true'
+            assert values['message'] == 'state stale: not commanding'
+            assert 'no IMU for more than state_timeout' in values['last_error']
+            node._on_imu(source.next())
+            published = capture.take()
+            values = diagnostic_values(published)
+            assert values['level'] == 0 and values['stale'] == 'false'
+            assert [t for t, _ in published if t.endswith('motor_command')]
+            assert values['stale_entries'] == '1'
+        finally:
+            node.destroy_node()
+
+
+# -- run-time parameters -------------------------------------------------------------------------
+def _set(node: Any, **values: Any) -> Any:
+    from rclpy.parameter import Parameter
+    return node.set_parameters([Parameter(k, value=v) for k, v in values.items()])[0]
+
+
+@pytest.mark.integration
+def test_controller_runtime_parameters_rejected_old_kept(ros_domain_id: int, tmp_path: Any
+                                                         ) -> None:
+    from quad_control.fuzzy import default_fuzzy_file
+    broken_yaml = tmp_path / 'broken.yaml'
+    broken_yaml.write_text('systems: [roll, pitch\n')
+    wrong_systems = tmp_path / 'wrong.yaml'
+    wrong_systems.write_text('version: 1\nsystems: {}\n')
+    with private_context(ros_domain_id) as context:
+        node = controller_node(context)
+        capture = Capture(node)
+        source = ImuSource()
+        try:
+            fuzzy = node.controller.laws['fuzzy']
+            gains = node.controller.laws['lyapunov'].gains
+            rejected = {
+                'controller': _set(node, controller='pid'),
+                'k1 < 0': _set(node, k1=-1.0),
+                'k2 nan': _set(node, k2=math.nan),
+                'k3 = 0': _set(node, k3=0.0),
+                'blend_time inf': _set(node, blend_time=math.inf),
+                'fuzzy_file malformed': _set(node, fuzzy_file=str(broken_yaml)),
+                'fuzzy_file wrong systems': _set(node, fuzzy_file=str(wrong_systems)),
+                'fuzzy_file missing': _set(node, fuzzy_file=str(tmp_path / 'none.yaml')),
+                'vehicle_file': _set(node, vehicle_file=str(tmp_path / 'x.yaml')),
+                'max_tilt type': _set(node, max_tilt='steep'),
+            }
+            for what, result in rejected.items():
+                print(f'{what}: {result.reason}')
+                assert not result.successful and result.reason, what
+            assert "'pid'" in rejected['controller'].reason
+            assert str(broken_yaml) in rejected['fuzzy_file malformed'].reason
+            assert node.controller.laws['fuzzy'] is fuzzy, 'the loaded fuzzy system was lost'
+            assert node.controller.laws['lyapunov'].gains == gains
+            assert node.get_parameter('controller').value == 'lyapunov'
+            assert node.get_parameter('fuzzy_file').value == ''
+            assert _set(node, fuzzy_file=default_fuzzy_file()).successful
+            assert node.controller.laws['fuzzy'] is not fuzzy
+            # a zero blend time set in the middle of a cross-fade
+            assert _set(node, controller='fuzzy').successful
+            node._on_imu(source.next())
+            assert node.controller._previous_law == 'lyapunov'
+            assert _set(node, blend_time=0.0).successful
+            node._on_imu(source.next())
+            assert node.controller.law_name == 'fuzzy'
+            assert_all_finite(capture.take(), 'blend_time 0 mid-blend')
+            assert node.updates == 2
+        finally:
+            node.destroy_node()
+
+
+@pytest.mark.integration
+def test_plant_runtime_parameters_rejected_old_kept(ros_domain_id: int) -> None:
+    with private_context(ros_domain_id) as context:
+        node = plant_node(context)
+        try:
+            for values in ({'failsafe': 'parachute'}, {'command_timeout': math.nan},
+                           {'command_timeout': -1.0}, {'publish_rate': 100.0},
+                           {'vehicle_file': '/tmp/other.yaml'}):
+                result = _set(node, **values)
+                print(f'{values}: {result.reason}')
+                assert not result.successful and result.reason, values
+            assert node.failsafe == 'hover' and node.command_timeout == 0.1
+            assert _set(node, failsafe='off').successful and node.failsafe == 'off'
+        finally:
+            node.destroy_node()
+
+
+# -- start-up parameters, as processes -----------------------------------------------------------
+def _startup_cases(tmp: Any) -> dict[str, tuple[str, str, str]]:
+    broken = tmp / 'broken.yaml'
+    broken.write_text('name: [unclosed\n')
+    vehicle = tmp / 'vehicle.yaml'
+    vehicle.write_text('name: os4\nmass: -1.0\n')
+    return {
+        'controller unknown law': ('controller_node', 'controller:=pid', 'controller'),
+        'controller negative gain': ('controller_node', 'k1:=-0.5', 'k1'),
+        'controller integer gain': ('controller_node', 'k2:=1', 'k2'),
+        'controller fuzzy missing': ('controller_node', f'fuzzy_file:={tmp}/none.yaml',
+                                     'fuzzy_file'),
+        'controller fuzzy malformed': ('controller_node', f'fuzzy_file:={broken}', 'fuzzy_file'),
+        'controller vehicle missing': ('controller_node', f'vehicle_file:={tmp}/none.yaml',
+                                       'vehicle_file'),
+        'controller vehicle malformed': ('controller_node', f'vehicle_file:={vehicle}',
+                                         'vehicle_file'),
+        'controller max_tilt range': ('controller_node', 'max_tilt:=2.0', 'max_tilt'),
+        'plant vehicle missing': ('plant_node', f'vehicle_file:={tmp}/none.yaml',
+                                  'vehicle_file'),
+        'plant vehicle malformed': ('plant_node', f'vehicle_file:={broken}', 'vehicle_file'),
+        'plant failsafe': ('plant_node', 'failsafe:=parachute', 'failsafe'),
+        'plant rate': ('plant_node', 'publish_rate:=333.0', 'publish_rate'),
+        'plant timeout range': ('plant_node', 'command_timeout:=0.0', 'command_timeout'),
+    }
+
+
+@pytest.mark.integration
+def test_bad_startup_parameters_one_line_exit_2(launcher: Any, install_exe: Any,
+                                                tmp_path: Any) -> None:
+    cases = _startup_cases(tmp_path)
+    processes = {}
+    for what, (exe, param, _) in cases.items():  # all at once: about 3 s in all
+        pkg = 'quad_plant' if exe == 'plant_node' else 'quad_control'
+        processes[what] = launcher.start(what, [install_exe(pkg, exe), '--ros-args', '-p',
+                                                param])
+    for what, (exe, param, name) in cases.items():
+        process = processes[what]
+        code = process.wait(60.0)
+        lines = [line for line in process.stderr.splitlines() if line.strip()]
+        print(f'{exe} -p {param}: exit {code}: {lines}')
+        assert code == 2, process.describe()
+        assert len(lines) == 1 and lines[0].startswith(f'error: parameter {name}'), \
+            process.describe()
+        assert 'Traceback' not in process.text(), process.describe()
+
+
+# -- a signal while a callback publishes -----------------------------------------------------
+@pytest.mark.integration
+def test_publish_after_context_shutdown_is_a_clean_stop(ros_domain_id: int) -> None:
+    """
+    rclpy's signal handler shuts the context down while a callback may be publishing.
+
+    The publish then raises RCLError ("publisher's context is invalid"); the nodes turn that
+    into ExternalShutdownException, which run_node treats as the normal stop (exit 0), instead
+    of a traceback and exit code 1 (seen with SIGTERM before the fix).
+    """
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    with private_context(ros_domain_id) as context:
+        plant = plant_node(context)
+        controller = controller_node(context)
+        plant._on_command(good_command())
+        rclpy.shutdown(context=context)
+        with pytest.raises(ExternalShutdownException):
+            plant._realtime_tick()
+        with pytest.raises(ExternalShutdownException):
+            plant._publish_diagnostics()
+        with pytest.raises(ExternalShutdownException):
+            controller._on_imu(ImuSource().next())
+        with pytest.raises(ExternalShutdownException):
+            controller._publish_diagnostics()
