@@ -346,7 +346,7 @@ def test_rclpy_serialized_cdr_decodes() -> None:
 
 def test_rosbag2_style_mcap_from_independent_writer(tmp_path: Path) -> None:
     """A bag laid out the way rosbag2 writes it (zstd chunks, its metadata) reads fine."""
-    mcap_writer = pytest.importorskip('mcap.writer')
+    import mcap.writer as mcap_writer
     bag = tmp_path / 'ros2bag'
     bag.mkdir()
     msgdef, _ = TS.generate_msgdef('geometry_msgs/msg/Vector3Stamped', ros_version=2)

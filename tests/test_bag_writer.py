@@ -79,7 +79,7 @@ def test_roundtrip_anyreader(tmp_path: Path, storage: str) -> None:
 
 
 def test_mcap_independent_reader(tmp_path: Path) -> None:
-    mcap_reader = pytest.importorskip('mcap.reader')
+    import mcap.reader as mcap_reader
     bag = tmp_path / 'bag'
     _write_simple(bag, 'mcap')
     with open(bag / 'bag.mcap', 'rb') as f:
@@ -193,7 +193,7 @@ def test_sigkill_then_recover(tmp_path: Path, storage: str) -> None:
         assert ids[-1] >= safe, f'lost data older than 1 s: last {ids[-1]} < {safe}'
     assert rep.message_count == sum(len(v) for v in got.values())
     if storage == 'mcap':
-        mcap_reader = pytest.importorskip('mcap.reader')
+        import mcap.reader as mcap_reader
         with open(next(bag.glob('*.mcap')), 'rb') as f:
             reader = mcap_reader.make_reader(f)
             assert reader.get_summary().statistics.message_count == rep.message_count

@@ -187,7 +187,7 @@ def test_controller_sigkill_failsafe_then_new_controller(launcher: Any, probe: P
     ok = watch.wait_status('/plant', 0, restarted, START_TIMEOUT, launcher.describe,
                            lambda v: v.get('failsafe') == 'false')
     probe.spin_until(lambda: len(watch.commands) > commands_before, 10.0,
-                     'the new controller\'s commands at the probe', launcher.describe)
+                     "the new controller's commands at the probe", launcher.describe)
     released = plant.wait_for_line('motor commands are back: failsafe released', 10.0,
                                    start=mark, spin=probe.spin_once)
     started = replacement.wait_for_line(r'controller lyapunov, vehicle', 10.0,
@@ -240,8 +240,7 @@ def test_plant_sigkill_stale_then_new_plant(launcher: Any, probe: Probe,
     back = controller.wait_for_line('state is back: commanding again', 10.0, start=mark,
                                     spin=probe.spin_once)
     started = replacement.wait_for_line(r'vehicle os4 .* hover', 10.0, spin=probe.spin_once)
-    released = replacement.wait_for_line('motor commands are back: failsafe released', 10.0,
-                                         spin=probe.spin_once)
+    commanded = replacement.wait_for_line('first motor command at', 10.0, spin=probe.spin_once)
     new_plant_ok = watch.wait_status('/plant', 0, restarted, START_TIMEOUT, launcher.describe,
                                      lambda v: v.get('failsafe') == 'false'
                                      and v['commands_received'] != '0')
@@ -254,8 +253,8 @@ def test_plant_sigkill_stale_then_new_plant(launcher: Any, probe: Probe,
     print(f'plant SIGKILL: controller stale {latency * 1e3:.0f} ms after the last IMU '
           f'(state_timeout {STATE_TIMEOUT * 1e3:.0f} ms); new plant: node up '
           f'{log_time(started) - restarted_wall:.2f} s after exec, controller commanding again '
-          f'{log_time(back) - log_time(started):.2f} s after that, new plant out of its start-up '
-          f'failsafe {log_time(released) - log_time(started):.2f} s after that; OK at the probe '
+          f'{log_time(back) - log_time(started):.2f} s after that, new plant commanded '
+          f'{log_time(commanded) - log_time(started):.2f} s after that; OK at the probe '
           f'{ok[0] - restarted:.2f} s (controller), {new_plant_ok[0] - restarted:.2f} s (plant)'
           ' after exec')
     assert latency < STATE_TIMEOUT + 0.5, latency
@@ -323,8 +322,8 @@ def test_recorder_sigkill_keeps_all_but_the_last_second(launcher: Any, probe: Pr
     missing = seen[nearest > 2e-6]
     kept_after = recorded[-1] - cutoff
     print(f'recorder SIGKILL: recovered {series.message_count} messages; {len(seen)} IMU '
-          f'messages published 0..1 s before the kill window all there: {len(missing) == 0}; the bag '
-          f'ends {kept_after:+.2f} s relative to kill - 1 s; {recover.stdout.splitlines()[0]}')
+          f'messages published up to 1 s before the kill, all there: {len(missing) == 0}; the '
+          f'bag ends {kept_after:+.2f} s after kill - 1 s; {recover.stdout.splitlines()[0]}')
     assert len(seen) > 2 * RATE
     assert not len(missing), f'{len(missing)} IMU messages older than 1 s lost: {missing[:5]}'
     assert len(series.get('motor_command')) > 2 * RATE

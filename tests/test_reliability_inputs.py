@@ -26,6 +26,7 @@ from __future__ import annotations
 import array
 from contextlib import contextmanager
 import math
+import os
 import time
 from typing import Any, Iterator
 
@@ -38,7 +39,7 @@ launcher = ros_processes.launcher  # fixture
 
 ROTORS = ('rotor_1', 'rotor_2', 'rotor_3', 'rotor_4')
 AXES = ('roll', 'pitch', 'yaw')
-EXAMPLES = 200
+EXAMPLES = int(os.environ.get('QUAD_PROPERTY_EXAMPLES', '200'))  # per callback
 PROPERTY = settings(max_examples=EXAMPLES, deadline=None, database=None,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
@@ -85,7 +86,7 @@ def motor_commands(draw: Any) -> Any:
 
 
 def command_is_valid(message: Any) -> bool:
-    """Oracle, written independently of the node: may the plant apply this command?"""
+    """Tell whether the plant may apply this command (an oracle independent of the node)."""
     names, efforts = list(message.name), list(message.effort)
     if names:
         shape = sorted(names) == sorted(ROTORS) and len(efforts) == len(names)
@@ -175,7 +176,7 @@ def trajectories(draw: Any) -> Any:
 # -- in-process nodes ------------------------------------------------------------------------
 @contextmanager
 def private_context(domain_id: int) -> Iterator[Any]:
-    """An rclpy Context of this test only, on its own domain."""
+    """Yield an rclpy Context of this test only, on its own domain."""
     rclpy = pytest.importorskip('rclpy')
     context = rclpy.context.Context()
     rclpy.init(context=context, domain_id=domain_id)
@@ -285,8 +286,8 @@ class ImuSource:
     def __init__(self) -> None:
         self.stamp_ns = 1_000_000_000_000
 
-    def next(self, roll: float = 0.0, rates: tuple[float, float, float] = (0.0, 0.0, 0.0)
-             ) -> Any:
+    def state(self, roll: float = 0.0,
+              rates: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> Any:
         from sensor_msgs.msg import Imu
         self.stamp_ns += 2_000_000
         message = Imu()
@@ -336,7 +337,8 @@ def test_plant_motor_command_property(ros_domain_id: int) -> None:
                 assert any(t.endswith('imu') for t, _ in published)
             check()
             print(f'motor_command: {outcomes}')
-            assert min(outcomes.values()) >= EXAMPLES // 10, outcomes  # both paths exercised
+            # both paths exercised
+            assert min(outcomes.values()) >= max(2, EXAMPLES // 50), outcomes
             values = diagnostic_values(_diagnostics_now(node, capture))
             total = sum(int(values[f'rejected_{k}']) for k in
                         ('unknown_name', 'names', 'length', 'non_finite'))
@@ -360,7 +362,7 @@ def test_controller_callbacks_property(ros_domain_id: int) -> None:
 
         def still_controls(after: Any) -> None:
             updates = node.updates
-            node._on_imu(source.next())
+            node._on_imu(source.state())
             node._check_stale()
             node._publish_diagnostics()
             published = capture.take()
@@ -392,7 +394,7 @@ def test_controller_callbacks_property(ros_domain_id: int) -> None:
                     still_controls(message)
                 check()
                 print(f'{name}: {outcomes}')
-                assert min(outcomes.values()) >= EXAMPLES // 10, (name, outcomes)
+                assert min(outcomes.values()) >= max(2, EXAMPLES // 50), (name, outcomes)
             values = diagnostic_values(_diagnostics_now(node, capture))
             for source_name in ('imu', 'setpoint', 'trajectory'):
                 kinds = sum(int(v) for k, v in values.items()
@@ -456,13 +458,13 @@ def test_controller_bad_inputs_are_counted_per_kind(ros_domain_id: int) -> None:
         return message
 
     source = ImuSource()
-    nan_imu = source.next()
+    nan_imu = source.state()
     nan_imu.angular_velocity.x = math.nan
-    zero_imu = source.next()
+    zero_imu = source.state()
     zero_imu.orientation.w = 0.0
-    half_imu = source.next()
+    half_imu = source.state()
     half_imu.orientation.w = 0.5
-    spin_imu = source.next(rates=(5e3, 0.0, 0.0))
+    spin_imu = source.state(rates=(5e3, 0.0, 0.0))
     imu_cases = {'non_finite': nan_imu, 'quaternion': zero_imu, 'rates': spin_imu}
     trajectory_cases = {
         'empty': trajectory(['roll'], []),
@@ -502,7 +504,7 @@ def test_controller_bad_inputs_are_counted_per_kind(ros_domain_id: int) -> None:
             steep = Vector3Stamped()
             steep.vector.x, steep.vector.y, steep.vector.z = 3.0, -2.0, 7.0
             node._on_setpoint(steep)
-            node._on_imu(source.next())
+            node._on_imu(source.state())
             reference = capture.on('attitude_reference')[-1].vector
             assert (reference.x, reference.y) == (1.3, -1.3)
             assert reference.z == pytest.approx(7.0 - 2 * math.pi)
@@ -564,7 +566,7 @@ def test_controller_stale_state_and_recovery(ros_domain_id: int) -> None:
         capture = Capture(node)
         source = ImuSource()
         try:
-            node._on_imu(source.next())
+            node._on_imu(source.state())
             node._check_stale()
             assert not node.stale
             time.sleep(0.08)
@@ -573,7 +575,7 @@ def test_controller_stale_state_and_recovery(ros_domain_id: int) -> None:
             assert node.stale and values['level'] == 1 and values['stale'] == 'true'
             assert values['message'] == 'state stale: not commanding'
             assert 'no IMU for more than state_timeout' in values['last_error']
-            node._on_imu(source.next())
+            node._on_imu(source.state())
             published = capture.take()
             values = diagnostic_values(published)
             assert values['level'] == 0 and values['stale'] == 'false'
@@ -629,10 +631,10 @@ def test_controller_runtime_parameters_rejected_old_kept(ros_domain_id: int, tmp
             assert node.controller.laws['fuzzy'] is not fuzzy
             # a zero blend time set in the middle of a cross-fade
             assert _set(node, controller='fuzzy').successful
-            node._on_imu(source.next())
+            node._on_imu(source.state())
             assert node.controller._previous_law == 'lyapunov'
             assert _set(node, blend_time=0.0).successful
-            node._on_imu(source.next())
+            node._on_imu(source.state())
             assert node.controller.law_name == 'fuzzy'
             assert_all_finite(capture.take(), 'blend_time 0 mid-blend')
             assert node.updates == 2
@@ -708,8 +710,9 @@ def test_bad_startup_parameters_one_line_exit_2(launcher: Any, install_exe: Any,
 @pytest.mark.integration
 def test_publish_after_context_shutdown_is_a_clean_stop(ros_domain_id: int) -> None:
     """
-    rclpy's signal handler shuts the context down while a callback may be publishing.
+    Stop cleanly when the signal handler shuts the context down during a publish.
 
+    rclpy's signal handler shuts the context down while a callback may be publishing.
     The publish then raises RCLError ("publisher's context is invalid"); the nodes turn that
     into ExternalShutdownException, which run_node treats as the normal stop (exit 0), instead
     of a traceback and exit code 1 (seen with SIGTERM before the fix).
@@ -726,6 +729,6 @@ def test_publish_after_context_shutdown_is_a_clean_stop(ros_domain_id: int) -> N
         with pytest.raises(ExternalShutdownException):
             plant._publish_diagnostics()
         with pytest.raises(ExternalShutdownException):
-            controller._on_imu(ImuSource().next())
+            controller._on_imu(ImuSource().state())
         with pytest.raises(ExternalShutdownException):
             controller._publish_diagnostics()

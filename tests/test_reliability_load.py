@@ -51,7 +51,7 @@ START_TIMEOUT = 120.0  # s: sixteen nodes start on two shared cores
 
 
 def setpoint_of(index: int) -> tuple[float, float, float]:
-    """A different small attitude per vehicle [rad]."""
+    """Return a different small attitude per vehicle [rad]."""
     return (0.05 * (index % 4) - 0.075, 0.04 * (index // 4) - 0.02, 0.3 * index - 1.0)
 
 
@@ -114,8 +114,7 @@ def test_eight_vehicles_and_a_recorder_lose_nothing(launcher: Any, probe: Probe,
             '-p', f'initial_attitude:=[{roll!r}, {pitch!r}, {yaw!r}]']))
     started = time.monotonic()
     for plant in plants:
-        plant.wait_for_line('motor commands are back: failsafe released', START_TIMEOUT,
-                            hint=launcher.describe())
+        plant.wait_for_line('first motor command at', START_TIMEOUT, hint=launcher.describe())
     for plant in plants:
         plant.wait_for_line('reached max_sim_time', SECONDS * 3 + START_TIMEOUT)
     ran = time.monotonic() - started
@@ -160,8 +159,8 @@ def test_eight_vehicles_and_a_recorder_lose_nothing(launcher: Any, probe: Probe,
               f'(bag/published), plant received {final["commands_received"]}; imu period '
               f'median {np.median(steps) * 1e3:.1f} ms, max {np.max(steps) * 1e3:.0f} ms, '
               f'{np.count_nonzero(steps > 1.5 / RATE)} timer skips; attitude error max '
-              f'{error:.4f} rad after {SETTLE:g} s; failsafe entries {final["failsafe_entries"]}, latency p99 '
-              f'{final["latency_p99_ms"]} ms')
+              f'{error:.4f} rad after {SETTLE:g} s; failsafe entries '
+              f'{final["failsafe_entries"]}, latency p99 {final["latency_p99_ms"]} ms')
         if window != published:
             problems.append(f'{ns}: {published - window} imu messages missing from the bag')
         if len(commands) != commands_published:

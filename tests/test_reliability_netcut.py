@@ -115,7 +115,7 @@ def test_network_cut_failsafes_fire_and_recover(launcher: Any, ros_env: dict[str
             'rotor_speeds', '/diagnostics']), env_p)
         controller = launcher.start('controller', link.argv(link.controller_ns, [
             install_exe('quad_control', 'controller_node')]), env_c)
-        plant.wait_for_line('motor commands are back: failsafe released', START_TIMEOUT)
+        plant.wait_for_line('first motor command at', START_TIMEOUT)
         for topic in ('/imu', '/motor_command', '/diagnostics'):
             recorder.wait_for_line(f'recording {topic} ', START_TIMEOUT)
         time.sleep(2.0)  # steady flight in the bag before the cut

@@ -43,13 +43,6 @@ from typing import Optional, Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
-from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import ParameterException
-from rclpy.node import Node
-from sensor_msgs.msg import Imu, JointState
-from trajectory_msgs.msg import JointTrajectory
-
 from quad_control.attitude_controller import AttitudeController, LAWS
 from quad_control.fuzzy import FuzzySystemError
 from quad_control.lyapunov import check_gains, DEFAULT_GAINS
@@ -62,6 +55,12 @@ from quad_msgs_util.node_runtime import run_node
 from quad_plant.attitude import wrap_angle
 from quad_plant.plant_node import parameter_error_line, stops_quietly
 from quad_plant.vehicle import default_vehicle_file, load_vehicle, VehicleFileError
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterException
+from rclpy.node import Node
+from sensor_msgs.msg import Imu, JointState
+from trajectory_msgs.msg import JointTrajectory
 
 AXES = ('roll', 'pitch', 'yaw')
 #: Kinds of rejected input per subscription, each counted as ``rejected_<input>_<kind>``.

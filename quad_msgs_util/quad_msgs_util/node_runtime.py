@@ -19,8 +19,14 @@ from rclpy.node import Node
 
 
 def make_executor(kind: Optional[str] = None):  # noqa: ANN201 - rclpy has no common base
-    """Executor named by ``kind`` or $QUAD_EXECUTOR: 'events' (default) or 'single'."""
-    kind = kind or os.environ.get('QUAD_EXECUTOR', 'single')
+    """
+    Return the executor named by ``kind`` or $QUAD_EXECUTOR: 'events' (default) or 'single'.
+
+    rclpy's experimental EventsExecutor halves the per-message CPU cost, but in the pinned
+    rclpy its ``spin()`` never fires timers, so :func:`run_node` drives it with
+    ``spin_once`` in a loop.
+    """
+    kind = kind or os.environ.get('QUAD_EXECUTOR', 'events')
     if kind == 'events':
         try:
             from rclpy.experimental import EventsExecutor
@@ -47,7 +53,11 @@ def run_node(factory: Callable[[], Node], args: Optional[Sequence[str]] = None,
             return 2
         executor = make_executor()
         executor.add_node(node)
-        executor.spin()
+        if isinstance(executor, SingleThreadedExecutor):
+            executor.spin()
+        else:
+            while rclpy.ok(context=node.context):
+                executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except SystemExit as stop:

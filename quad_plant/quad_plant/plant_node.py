@@ -42,6 +42,14 @@ from typing import Any, Callable, Optional
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
+from quad_msgs_util import topics
+from quad_msgs_util.conversions import (imu_message, rotor_joint_state, stamp_nanoseconds,
+                                        time_from_nanoseconds, vector3_stamped)
+from quad_msgs_util.node_runtime import run_node
+from quad_plant.attitude import rotation_matrix
+from quad_plant.disturbance import DisturbanceSchedule, TorquePulse
+from quad_plant.simulation import MODES, Simulation
+from quad_plant.vehicle import default_vehicle_file, load_vehicle, VehicleFileError
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 from rclpy.clock import Clock, ClockType
@@ -51,15 +59,6 @@ from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMessage
 from sensor_msgs.msg import Imu, JointState
-
-from quad_msgs_util.conversions import (imu_message, rotor_joint_state, stamp_nanoseconds,
-                                        time_from_nanoseconds, vector3_stamped)
-from quad_msgs_util.node_runtime import run_node
-from quad_msgs_util import topics
-from quad_plant.attitude import rotation_matrix
-from quad_plant.disturbance import DisturbanceSchedule, TorquePulse
-from quad_plant.simulation import MODES, Simulation
-from quad_plant.vehicle import default_vehicle_file, load_vehicle, VehicleFileError
 
 TIME_MODES = ('realtime', 'lockstep')
 FAILSAFES = ('hover', 'off')
@@ -174,6 +173,9 @@ class PlantNode(Node):
         declare('min_subscribers', 1, _descriptor(
             'lockstep: wait for this many imu subscribers before the first step', True,
             0, 100, integer=True))
+        declare('clock_rate', 100.0, _descriptor(
+            'lockstep: /clock publish rate in simulated time [Hz] (every state at most); '
+            'each /clock message wakes every use_sim_time node', True, 1.0, 10000.0))
         declare('lockstep_timeout', 0.5, _descriptor(
             'lockstep: re-publish the state after this wall time without an answer [s]',
             False, 0.01, 60.0))
@@ -216,6 +218,8 @@ class PlantNode(Node):
                 get('disturbance_start').value, get('disturbance_duration').value,
                 tuple(get('disturbance_torque').value))])
         self.max_sim_time_ns = round(get('max_sim_time').value * 1e9)
+        self.clock_period_ns = round(1e9 / get('clock_rate').value)
+        self.next_clock_ns = 0
         self.next_progress_ns = self.max_sim_time_ns // 10
         self.exit_when_done = get('exit_when_done').value
         self.frame_id = get('frame_id').value
@@ -306,8 +310,9 @@ class PlantNode(Node):
         snapshot = self.sim.snapshot()
         stamp = time_from_nanoseconds(stamp_ns)
         self.states_published += 1
-        if self.clock_pub is not None:
+        if self.clock_pub is not None and stamp_ns >= self.next_clock_ns:
             self.clock_pub.publish(ClockMessage(clock=stamp))
+            self.next_clock_ns = stamp_ns + self.clock_period_ns
         self.imu_pub.publish(imu_message(stamp, self.frame_id, snapshot.orientation,
                                          snapshot.angular_velocity, snapshot.specific_force))
         self.attitude_pub.publish(vector3_stamped(
@@ -446,6 +451,8 @@ class PlantNode(Node):
             return
         stamp_ns = stamp_nanoseconds(message.header.stamp)
         self.commands_received += 1
+        if self.commands_received == 1:
+            self.get_logger().info(f'first motor command at t={self.sim.time:.3f} s')
         if self.time_mode == 'realtime':
             self.voltages = voltages
             self.last_command_wall = time.monotonic()

@@ -28,7 +28,7 @@ import benchlib
 
 benchlib.use_source_tree()
 
-import bench_fuzzy  # noqa: E402  (after the path set-up)
+import bench_fuzzy  # noqa: E402, I100  (after the path set-up)
 
 AXES = ('roll', 'pitch', 'yaw')
 SK_RESOLUTION = 2001
@@ -37,7 +37,7 @@ TARGET_RATIO = 300.0
 
 
 def _points(systems: dict[str, Any], rng: random.Random, n: int) -> list[tuple]:
-    """n triples of (e, e_dot) inputs, one per axis, uniform over each input's universe."""
+    """Return n triples of (e, e_dot) inputs, one per axis, uniform over each input's universe."""
     out = []
     for _ in range(n):
         out.append(tuple(tuple(rng.uniform(*v.universe) for v in systems[a].inputs)
@@ -126,7 +126,7 @@ def bench_fuzzy_engines(quick: bool) -> dict[str, Any]:
 
 
 def bench_lyapunov(quick: bool) -> dict[str, Any]:
-    """us per LyapunovLaw.torques and per AttitudeController.update (both laws)."""
+    """Time LyapunovLaw.torques and per AttitudeController.update (both laws)."""
     from quad_control.attitude_controller import AttitudeController
     from quad_control.lyapunov import LyapunovLaw
     from quad_control.reference import AttitudeReference

@@ -89,7 +89,6 @@ def _spin_until_shutdown(executor: Any, keep_going: Any) -> None:
 def role_pong() -> int:
     """Answer every Imu on bench_ping with a JointState on bench_pong (same stamp)."""
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import Imu, JointState
     rclpy.init()
     node = rclpy.create_node('bench_pong')
@@ -117,7 +116,6 @@ def role_pong() -> int:
 def role_ping(burst_s: float, paced_s: float, rate: float) -> int:
     """Back-to-back round trips for burst_s, then paced at ``rate`` for paced_s; print JSON."""
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import Imu, JointState
     rclpy.init()
     node = rclpy.create_node('bench_ping')
@@ -311,7 +309,7 @@ def _result_of(process: benchlib.Process) -> dict[str, Any]:
 
 
 def run_pingpong(domain: int, burst_s: float, paced_s: float, rate: float) -> dict[str, Any]:
-    """The bare rclpy floor: returns the ping process's result."""
+    """Measure the bare rclpy floor; return the ping process's result."""
     env = benchlib.ros_env(domain)
     pong = benchlib.Process('pong', _this('--role', 'pong'), env)
     ping = None
@@ -443,10 +441,9 @@ def run_realtime(domain: int, duration: float, rate: float) -> dict[str, Any]:
                                                 '--max', str(duration + 60.0)), env)
         if probe.wait_for_line(READY, 30.0) is None:
             raise RuntimeError('probe did not start:\n' + probe.text()[-2000:])
-        plant = benchlib.Process('plant', _node_cmd(
-            'quad_plant', 'plant_node', {'time_mode': 'realtime', 'publish_rate': rate,
-                                         'max_sim_time': duration, 'exit_when_done': 'true'}),
-            env)
+        params = {'time_mode': 'realtime', 'publish_rate': rate, 'max_sim_time': duration,
+                  'exit_when_done': 'true'}
+        plant = benchlib.Process('plant', _node_cmd('quad_plant', 'plant_node', params), env)
         if plant.wait(timeout=duration + 60.0) is None:
             plant.stop()
         if probe.wait(timeout=15.0) is None:
@@ -473,7 +470,7 @@ def run_realtime(domain: int, duration: float, rate: float) -> dict[str, Any]:
 
 
 def profile_lockstep(domain: int, sim_time: float, top: int = 25) -> dict[str, Any]:
-    """A lockstep run with both nodes under cProfile; print the top costs of each."""
+    """Run lockstep with both nodes under cProfile; print the top costs of each."""
     import pstats
     with tempfile.TemporaryDirectory() as tmp:
         result = run_lockstep(domain, sim_time, profile_dir=tmp)
@@ -488,13 +485,6 @@ def profile_lockstep(domain: int, sim_time: float, top: int = 25) -> dict[str, A
                 print(f'\n===== {name}: top {top} by {key} =====')
                 pstats.Stats(path).strip_dirs().sort_stats(key).print_stats(top)
     return result
-
-
-def _cpu_text(cpu: Optional[dict[str, Optional[float]]]) -> str:
-    if not cpu:
-        return 'n/a'
-    return ', '.join(f'{k} {v:.0f} us' if v is not None else f'{k} n/a'
-                     for k, v in cpu.items())
 
 
 def _mean(*values: Optional[float]) -> Optional[float]:
@@ -538,8 +528,8 @@ def collect(quick: bool = False, domain_base: int = DEFAULT_DOMAIN_BASE) -> dict
     floor_cpu = {k: _mean(*(p.get('burst', {}).get('cpu_us_per_round_trip', {}).get(k)
                             for p in (ping_a, ping_b))) for k in ('ping', 'pong')}
     floor = {f: ping('paced', f) for f in ('p50_ms', 'p99_ms', 'max_ms')}
-    details['floor'] = {'round_trips_per_s': floor_rate, **{f'paced_{k}': v
-                                                             for k, v in floor.items()}}
+    details['floor'] = {'round_trips_per_s': floor_rate, 'cpu_us_per_round_trip': floor_cpu,
+                        **{f'paced_{k}': v for k, v in floor.items()}}
     ref_burst = 'ping-pong'
     ref_paced = 'ping-pong@500Hz'
     rows = []
@@ -552,9 +542,17 @@ def collect(quick: bool = False, domain_base: int = DEFAULT_DOMAIN_BASE) -> dict
             note=(f'{sim_time:g} s simulated, {st["commands"]} commands, '
                   f'{st["lockstep_timeouts"]} lockstep timeouts, real-time factor '
                   f'{lockstep["real_time_factor"]:.2f}; plant-measured step round trip p50 '
-                  f'{st["latency_p50_ms"]:.2f} ms p99 {st["latency_p99_ms"]:.2f} ms; '
-                  f'CPU per step: {_cpu_text(lockstep.get("cpu_us_per_step"))} '
-                  f'(ping-pong per round trip: {_cpu_text(floor_cpu)})')))
+                  f'{st["latency_p50_ms"]:.2f} ms p99 {st["latency_p99_ms"]:.2f} ms')))
+        cpu = lockstep.get('cpu_us_per_step') or {}
+        if cpu.get('plant') is not None and cpu.get('controller') is not None:
+            ref_cpu = (floor_cpu['ping'] + floor_cpu['pong']
+                       if None not in floor_cpu.values() else None)
+            rows.append(benchlib.row(
+                'dds.lockstep_cpu_us_per_step', 'DDS lockstep CPU per step (both nodes)', 'us',
+                cpu['plant'] + cpu['controller'], ref_cpu, 'ping-pong', lower_is_better=True,
+                note=(f'plant {cpu["plant"]:.0f} us + controller {cpu["controller"]:.0f} us of '
+                      'CPU (user + system, /proc) per control step; reference: ping + pong '
+                      'CPU per round trip. Less sensitive to other load than steps/s')))
     else:
         rows.append(benchlib.error_row('dds.lockstep_steps_per_s', 'DDS lockstep control '
                                        'steps/s', lockstep.get('error', '?')[:300],

@@ -36,7 +36,7 @@ STEP = 1e-3
 
 
 def os4_rotorpy_params(vehicle: Any) -> dict[str, Any]:
-    """RotorPy ``quad_params`` of our vehicle (rotors 1 front, 2 right, 3 rear, 4 left)."""
+    """Return RotorPy ``quad_params`` for our vehicle (rotors 1 front, 2 right, 3 rear, 4 left)."""
     import numpy as np
     arm = vehicle.arm_length
     b, d = vehicle.thrust_coefficient, vehicle.drag_coefficient
@@ -57,7 +57,7 @@ def os4_rotorpy_params(vehicle: Any) -> dict[str, Any]:
 
 
 def _rotorpy_stepper(params: dict[str, Any], hover: float):
-    """A function that steps one RotorPy Multirotor ``n`` times by 1 ms; returns it."""
+    """Return a function that steps one RotorPy Multirotor ``n`` times by 1 ms."""
     import numpy as np
     from rotorpy.vehicles.multirotor import Multirotor
     speeds = np.full(4, float(hover))

@@ -26,14 +26,14 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', '83')
 benchlib.use_source_tree()
 
-import bench_bags  # noqa: E402  (after the environment set-up)
+import bench_bags  # noqa: E402, I100  (after the environment set-up)
 
 TARGET_RECORDER = 10000.0
 TARGET_ANALYSIS = 100000.0
 
 
 def collect(quick: bool = False) -> dict[str, Any]:
-    """Recorder at 500, 1000, 2000 Hz per topic (2 s each); analysis of 5 s bags."""
+    """Run the recorder at 500, 1000, 2000 Hz per topic (2 s each); analyse 5 s bags."""
     rates = [500, 1000, 2000]
     duration = 1.5 if quick else 2.0
     seconds = 3.0 if quick else 5.0
@@ -58,9 +58,9 @@ def collect(quick: bool = False) -> dict[str, Any]:
             top, None, 'rosbag2 not installed', lower_is_better=False, target='>= 10000/s',
             check=lambda ours, _r: ours >= TARGET_RECORDER,
             note=(f'{"lower bound: " if bound else ""}highest lossless of '
-                  f'{", ".join(str(r * bench_bags.N_TOPICS) for r in rates)} msg/s tried; '
-                  f'(achieved {best["achieved_total_rate"]:.0f}); recorder CPU '
-                  f'{best["recorder_cpu_us_per_msg"]:.0f} us/msg there'
+                  f'{", ".join(str(r * bench_bags.N_TOPICS) for r in rates)} msg/s tried '
+                  f'(publisher achieved {best["achieved_total_rate"]:.0f} msg/s); recorder '
+                  f'CPU {best["recorder_cpu_us_per_msg"]:.0f} us/msg there'
                   if best else 'no rate was recorded without loss')))
     except Exception as error:  # noqa: BLE001 - reported as a row
         rows.append(benchlib.error_row('recorder.max_lossless_msg_per_s',

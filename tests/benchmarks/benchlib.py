@@ -69,7 +69,7 @@ def row(key: str, metric: str, unit: str, ours: Optional[float],
 
 
 def error_row(key: str, metric: str, message: str, target: str = '') -> dict[str, Any]:
-    """A row for a benchmark that could not produce its number."""
+    """Return a row for a benchmark that could not produce its number."""
     out = row(key, metric, '', None, target=target, note=message)
     out['result'] = 'ERROR' if target else ''
     return out
@@ -173,7 +173,8 @@ def machine() -> dict[str, Any]:
     except OSError:
         load = []
     return {'nproc': os.cpu_count(), 'cpu_model': model or platform.processor() or 'unknown',
-            'python': platform.python_version(), 'implementation': platform.python_implementation(),
+            'python': platform.python_version(),
+            'implementation': platform.python_implementation(),
             'platform': platform.platform(), 'load_average': load,
             'rmw': os.environ.get('RMW_IMPLEMENTATION', '(default)')}
 
@@ -297,7 +298,7 @@ class Process:
             return [line for _, _, line in self.lines if regex.search(line)]
 
     def wait_for_line(self, pattern: str, timeout: float) -> Optional[str]:
-        """The first line matching ``pattern``; None on timeout or when the process ended."""
+        """Return the first line matching ``pattern``; None on timeout or when it ended."""
         regex = re.compile(pattern)
         deadline = time.monotonic() + timeout
         index = 0
@@ -308,8 +309,8 @@ class Process:
                     index += 1
                     if regex.search(line):
                         return line
-                if self.proc.poll() is not None and not any(t.is_alive()
-                                                             for t in self._threads):
+                readers_alive = any(t.is_alive() for t in self._threads)
+                if self.proc.poll() is not None and not readers_alive:
                     return None
                 left = deadline - time.monotonic()
                 if left <= 0:
