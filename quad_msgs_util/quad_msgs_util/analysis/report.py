@@ -48,8 +48,8 @@ TABLE_ROWS: list[tuple[str, str, str]] = (
        for m in ('fraction_positive_rate', 'max_positive_rate', 'decreased', 'monotonic')]
 )
 UNITS = {'recovery_time': 's', 'rise_time': 's', 'settling_time': 's', 'peak_time': 's',
-         'lag_xcorr': 's', 'lag_phase': 's', 'time_saturated': 's', 'overshoot_pct': '%', 'fraction': '1',
-         'fraction_positive_rate': '1'}
+         'lag_xcorr': 's', 'lag_phase': 's', 'time_saturated': 's', 'overshoot_pct': '%',
+         'fraction': '1', 'fraction_positive_rate': '1'}
 
 
 def _clean(obj: Any) -> Any:
