@@ -18,7 +18,7 @@ from quad_control.reference import (PAPER_TRACKING, ReferenceGenerator, SampledT
 from quad_plant.disturbance import TorquePulse
 from quad_plant.simulation import MODES
 from quad_plant.vehicle import default_vehicle_file
-import yaml
+from quad_plant.yaml_file import read_yaml
 
 TIME_MODES = ('lockstep', 'realtime')
 ANALYSES = ('step', 'tracking')
@@ -239,13 +239,5 @@ def scenario_from_mapping(data: Any, path: str) -> Scenario:
 
 def load_scenario(path: str) -> Scenario:
     """Load and validate a scenario YAML file."""
-    try:
-        with open(path, encoding='utf-8') as stream:
-            data = yaml.safe_load(stream)
-    except OSError as error:
-        raise ScenarioError(f'{path}: cannot read scenario file: {error.strerror}') from None
-    except yaml.YAMLError as error:
-        mark = getattr(error, 'problem_mark', None)
-        where = f' at line {mark.line + 1}' if mark is not None else ''
-        raise ScenarioError(f'{path}: not valid YAML{where}') from None
+    data = read_yaml(path, 'scenario', ScenarioError)
     return scenario_from_mapping(data, path)

@@ -15,9 +15,7 @@ from typing import Optional, Sequence
 from geometry_msgs.msg import Vector3Stamped
 from quad_msgs_util import topics
 from quad_msgs_util.conversions import vector3_stamped
-from quad_msgs_util.one_shot import publish_when_matched
-import rclpy
-from rclpy.executors import ExternalShutdownException
+from quad_msgs_util.one_shot import publish_once_cli
 from rclpy.utilities import remove_ros_args
 
 
@@ -54,23 +52,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     """Entry point."""
     argv = list(sys.argv if argv is None else argv)
     args = parse_arguments(remove_ros_args(argv)[1:])
-    rclpy.init(args=argv)
-    try:
-        node = rclpy.create_node('setpoint')
-        publisher = node.create_publisher(Vector3Stamped, args.topic, topics.state_qos())
-        message = setpoint_message(args)
-        if not publish_when_matched(node, publisher, message, args.wait):
-            print(f'error: no subscriber on {publisher.topic_name} within {args.wait:g} s',
-                  file=sys.stderr)
-            return 1
-        v = message.vector
-        print(f'sent roll {v.x:.6f} pitch {v.y:.6f} yaw {v.z:.6f} rad to '
-              f'{publisher.topic_name}')
-        return 0
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 0
-    finally:
-        rclpy.try_shutdown()
+    message = setpoint_message(args)
+    v = message.vector
+    return publish_once_cli(argv, 'setpoint', Vector3Stamped, args.topic, message, args.wait,
+                            lambda topic: f'sent roll {v.x:.6f} pitch {v.y:.6f} yaw '
+                                          f'{v.z:.6f} rad to {topic}')
 
 
 if __name__ == '__main__':

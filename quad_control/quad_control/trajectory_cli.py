@@ -15,9 +15,7 @@ from typing import Optional, Sequence
 from quad_control.reference import AXES, PAPER_TRACKING, SampledTrajectory, sinusoid_trajectory
 from quad_msgs_util import topics
 from quad_msgs_util.conversions import joint_trajectory
-from quad_msgs_util.one_shot import publish_when_matched
-import rclpy
-from rclpy.executors import ExternalShutdownException
+from quad_msgs_util.one_shot import publish_once_cli
 from rclpy.utilities import remove_ros_args
 from trajectory_msgs.msg import JointTrajectory
 
@@ -75,22 +73,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except ValueError as error:
         print(f'error: {error}', file=sys.stderr)
         return 2
-    rclpy.init(args=argv)
-    try:
-        node = rclpy.create_node('trajectory')
-        publisher = node.create_publisher(JointTrajectory, args.topic, topics.state_qos())
-        if not publish_when_matched(node, publisher, trajectory_message(trajectory),
-                                    args.wait):
-            print(f'error: no subscriber on {publisher.topic_name} within {args.wait:g} s',
-                  file=sys.stderr)
-            return 1
-        print(f'sent {len(trajectory.times)} points over {trajectory.duration:g} s '
-              f'({", ".join(AXES)}) to {publisher.topic_name}')
-        return 0
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 0
-    finally:
-        rclpy.try_shutdown()
+    return publish_once_cli(argv, 'trajectory', JointTrajectory, args.topic,
+                            trajectory_message(trajectory), args.wait,
+                            lambda topic: f'sent {len(trajectory.times)} points over '
+                                          f'{trajectory.duration:g} s ({", ".join(AXES)}) '
+                                          f'to {topic}')
 
 
 if __name__ == '__main__':

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import sys
 import time
+from typing import Callable, Sequence
 
-from rclpy.executors import SingleThreadedExecutor
+from quad_msgs_util import topics
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 
@@ -40,3 +44,27 @@ def publish_when_matched(node: Node, publisher: Publisher, message: object,
     finally:
         executor.remove_node(node)
         executor.shutdown()
+
+
+def publish_once_cli(argv: Sequence[str], node_name: str, msgtype: type, topic: str,
+                     message: object, wait: float, sent: Callable[[str], str]) -> int:
+    """
+    Run a one-message command-line tool: publish reliably once, print what was sent.
+
+    Returns the exit code: 0 when sent (or interrupted), 1 when no subscriber appeared
+    within ``wait`` seconds. ``sent(topic_name)`` gives the line printed on success.
+    """
+    rclpy.init(args=list(argv))
+    try:
+        node = rclpy.create_node(node_name)
+        publisher = node.create_publisher(msgtype, topic, topics.state_qos())
+        if not publish_when_matched(node, publisher, message, wait):
+            print(f'error: no subscriber on {publisher.topic_name} within {wait:g} s',
+                  file=sys.stderr)
+            return 1
+        print(sent(publisher.topic_name))
+        return 0
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 0
+    finally:
+        rclpy.try_shutdown()

@@ -14,7 +14,7 @@ from typing import Any, Mapping
 
 from quad_plant.aerodynamics import hover_coefficients, RotorGeometry
 from quad_plant.motor import MotorParameters
-import yaml
+from quad_plant.yaml_file import read_yaml
 
 THRUST_MODELS = ('bemt', 'tabulated')
 
@@ -177,15 +177,7 @@ def vehicle_from_mapping(data: Any, path: str = '<vehicle>') -> VehicleParameter
 
 def load_vehicle(path: str) -> VehicleParameters:
     """Load and validate a vehicle YAML file."""
-    try:
-        with open(path, encoding='utf-8') as stream:
-            data = yaml.safe_load(stream)
-    except OSError as error:
-        raise VehicleFileError(f'{path}: cannot read vehicle file: {error.strerror}') from None
-    except yaml.YAMLError as error:
-        mark = getattr(error, 'problem_mark', None)
-        where = f' at line {mark.line + 1}' if mark is not None else ''
-        raise VehicleFileError(f'{path}: not valid YAML{where}') from None
+    data = read_yaml(path, 'vehicle', VehicleFileError)
     return vehicle_from_mapping(data, path)
 
 
