@@ -115,8 +115,8 @@ for p in "${PACKAGES[@]}"; do
   fi
 done
 for exe in quad_plant/plant_node quad_control/controller_node quad_control/setpoint \
-           quad_control/trajectory quad_msgs_util/record quad_msgs_util/analyze \
-           quad_msgs_util/run_scenario; do
+           quad_control/trajectory quad_control/run_scenario quad_msgs_util/record \
+           quad_msgs_util/analyze; do
   if [ ! -x "install/${exe%%/*}/lib/$exe" ]; then
     echo "bootstrap: missing executable install/${exe%%/*}/lib/$exe" >&2; exit 1
   fi
