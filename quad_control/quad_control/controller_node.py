@@ -388,6 +388,8 @@ class ControllerNode(Node):
             self.references.set_trajectory(trajectory, (start_ns or stamp_ns) * 1e-9)
         if self.pending_law is not None:
             self.controller.switch(self.pending_law, state.time)
+            self.get_logger().info(f'law switched to {self.pending_law} at t={state.time:.3f} s, '
+                                   f'cross-fade {self.controller.blend_time:g} s')
             self.pending_law = None
         reference = self.references.sample(state.time)
         try:
