@@ -51,9 +51,9 @@ from quad_control.state import state_from_imu
 from quad_msgs_util import topics
 from quad_msgs_util.conversions import (rotor_joint_state, stamp_nanoseconds,
                                         vector3_stamped, vector3_values, wrench_stamped)
-from quad_msgs_util.node_runtime import run_node
+from quad_msgs_util.node_runtime import (parameter_error_line, run_node, stops_quietly,
+                                         ThrottledWarnings)
 from quad_plant.attitude import wrap_angle
-from quad_plant.plant_node import parameter_error_line, stops_quietly
 from quad_plant.vehicle import default_vehicle_file, load_vehicle, VehicleFileError
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
@@ -228,7 +228,7 @@ class ControllerNode(Node):
         self.rejected = {'imu': 0, 'setpoint': 0, 'trajectory': 0}
         self.rejected_kinds = {f'{source}_{kind}': 0 for source, kinds in INPUT_ERRORS.items()
                                for kind in kinds}
-        self._log_gate: dict[str, tuple[float, int]] = {}
+        self.warnings = ThrottledWarnings(self, LOG_THROTTLE)
         self.clamped_setpoints = 0
         self.wrapped_setpoints = 0
         self.commands_published = 0
@@ -285,31 +285,20 @@ class ControllerNode(Node):
         return SetParametersResult(successful=True)
 
     # -- inputs -----------------------------------------------------------------------
-    def _warn_throttled(self, key: str, text: str) -> None:
-        """Log a warning at most every LOG_THROTTLE s per key (one kind never hides another)."""
-        now = time.monotonic()
-        last, suppressed = self._log_gate.get(key, (-math.inf, 0))
-        if now - last < LOG_THROTTLE:
-            self._log_gate[key] = (last, suppressed + 1)
-            return
-        self._log_gate[key] = (now, 0)
-        more = f' ({suppressed} more since the last report)' if suppressed else ''
-        self.get_logger().warning(text + more)
-
     def _clamp_tilt(self, values: list[float]) -> list[float]:
         """Clamp roll and pitch to +-max_tilt and wrap yaw into [-pi, pi); count it."""
         clamped = [max(-self.max_tilt, min(self.max_tilt, v)) for v in values[:2]]
         if clamped != values[:2]:
             self.clamped_setpoints += 1
-            self._warn_throttled(
+            self.warnings.warn(
                 'setpoint_clamped', f'setpoint roll/pitch {values[:2]} beyond max_tilt '
                 f'{self.max_tilt:g} rad: clamped to {clamped}')
         yaw = values[2]
         if abs(yaw) > math.pi:
             yaw = wrap_angle(yaw)
             self.wrapped_setpoints += 1
-            self._warn_throttled('setpoint_wrapped', f'setpoint yaw {values[2]!r} rad beyond '
-                                 f'+-pi: wrapped to {yaw:.6f}')
+            self.warnings.warn('setpoint_wrapped', f'setpoint yaw {values[2]!r} rad beyond '
+                               f'+-pi: wrapped to {yaw:.6f}')
         return clamped + [yaw]
 
     def _reject(self, source: str, reason: str, kind: str = 'invalid') -> None:
@@ -318,7 +307,7 @@ class ControllerNode(Node):
         key = f'{source}_{kind}'
         self.rejected_kinds[key] = self.rejected_kinds.get(key, 0) + 1
         self.last_error = f'rejected {source} ({kind}): {reason}'
-        self._warn_throttled(key, self.last_error)
+        self.warnings.warn(key, self.last_error)
 
     @stops_quietly
     def _on_setpoint(self, message: Vector3Stamped) -> None:

@@ -33,11 +33,9 @@ Reliability (each behaviour is injected by a test, tests/test_reliability_*.py):
 from __future__ import annotations
 
 from collections import deque
-import functools
 import math
-import re
 import time
-from typing import Any, Callable, Optional
+from typing import Optional
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped
@@ -45,7 +43,8 @@ from nav_msgs.msg import Odometry
 from quad_msgs_util import topics
 from quad_msgs_util.conversions import (imu_message, rotor_joint_state, stamp_nanoseconds,
                                         time_from_nanoseconds, vector3_stamped)
-from quad_msgs_util.node_runtime import run_node
+from quad_msgs_util.node_runtime import (parameter_error_line, run_node, stops_quietly,
+                                         ThrottledWarnings)
 from quad_plant.attitude import rotation_matrix
 from quad_plant.disturbance import DisturbanceSchedule, TorquePulse
 from quad_plant.simulation import MODES, Simulation
@@ -54,8 +53,6 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 SetParametersResult)
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
-from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMessage
 from sensor_msgs.msg import Imu, JointState
@@ -68,26 +65,6 @@ COMMAND_ERRORS = ('unknown_name', 'names', 'length', 'non_finite')
 #: Latencies outside [0, this] s come from a clock far off (or a forged stamp): not recorded.
 MAX_PLAUSIBLE_LATENCY = 60.0
 LOG_THROTTLE = 2.0  # s between two log lines about the same kind of bad input
-
-
-def stops_quietly(callback: Callable) -> Callable:
-    """
-    Turn a publish that fails because the context was just shut down into a normal stop.
-
-    rclpy's SIGINT/SIGTERM handler shuts the context down from another thread; a timer or
-    subscription callback running at that moment gets ``RCLError: publisher's context is
-    invalid`` from its next publish. That is a shutdown, not a fault: it is re-raised as
-    ExternalShutdownException, which ends spinning like the signal itself (exit code 0).
-    """
-    @functools.wraps(callback)
-    def guarded(node: Node, *args: Any) -> Any:
-        try:
-            return callback(node, *args)
-        except rclpy_implementation.RCLError:
-            if node.context.ok():
-                raise
-            raise ExternalShutdownException() from None
-    return guarded
 
 
 class CommandError(ValueError):
@@ -247,7 +224,7 @@ class PlantNode(Node):
         self.bad_commands = 0
         self.rejected = dict.fromkeys(COMMAND_ERRORS, 0)
         self.clamped_commands = 0
-        self._log_gate: dict[str, tuple[float, int]] = {}
+        self.warnings = ThrottledWarnings(self, LOG_THROTTLE)
         self.stale_commands = 0
         self.lockstep_timeouts = 0
         self.failsafe_entries = 0
@@ -417,18 +394,7 @@ class PlantNode(Node):
         self.bad_commands += 1
         self.rejected[error.kind] += 1
         self.last_error = f'rejected motor command ({error.kind}): {error}'
-        self._warn_throttled(error.kind, self.last_error)
-
-    def _warn_throttled(self, kind: str, text: str) -> None:
-        """Log a warning at most every LOG_THROTTLE s per kind (one kind never hides another)."""
-        now = time.monotonic()
-        last, suppressed = self._log_gate.get(kind, (-math.inf, 0))
-        if now - last < LOG_THROTTLE:
-            self._log_gate[kind] = (last, suppressed + 1)
-            return
-        self._log_gate[kind] = (now, 0)
-        more = f' ({suppressed} more since the last report)' if suppressed else ''
-        self.get_logger().warning(text + more)
+        self.warnings.warn(error.kind, self.last_error)
 
     def _clamp_command(self, voltages: list[float]) -> list[float]:
         """Clamp finite voltages to the motor's supply range; count and log it."""
@@ -438,7 +404,7 @@ class PlantNode(Node):
             self.clamped_commands += 1
             self.last_error = (f'motor command voltages {voltages} outside [{motor.voltage_min:g}'
                                f', {motor.voltage_max:g}] V: clamped')
-            self._warn_throttled('clamped', self.last_error)
+            self.warnings.warn('clamped', self.last_error)
         return clamped
 
     @stops_quietly
@@ -541,38 +507,6 @@ def make_plant(**node_options) -> PlantNode:
         raise ValueError(f'parameter vehicle_file: {error}') from None
     except ParameterException as error:
         raise ValueError(parameter_error_line(error)) from None
-
-
-_TYPE_ERROR = re.compile(r"Trying to set parameter '(?P<name>[^']*)' to '(?P<value>.*)' of "
-                         r"type '(?P<given>\w+)', expecting type '(?P<wanted>[^']*)'")
-_VALUE_ERROR = re.compile(r'Invalid parameter value \((?P<value>.*)\) for parameter\. '
-                          r'Reason: (?P<reason>.*): (?P<name>[^:]*)$')
-_RANGE = re.compile(r'out of range Min: (?P<low>\S+), Max: (?P<high>\S+), value')
-
-
-def parameter_error_line(error: Exception) -> str:
-    """
-    Return one line for an rclpy parameter exception raised while declaring a parameter.
-
-    ``-p k1:=-1.0`` gives ``parameter k1 = -1.0: out of range [1e-06, 100.0]``; ``-p k1:=1``
-    gives ``parameter k1 = 1: is INTEGER, must be DOUBLE (write 1.0)``.
-    """
-    text = ' '.join(str(error).split())
-    match = _TYPE_ERROR.search(text)
-    if match:
-        hint = ''
-        if match['given'] == 'INTEGER' and match['wanted'] == 'DOUBLE':
-            hint = f' (write {match["value"]}.0)'
-        return (f'parameter {match["name"]} = {match["value"]}: is {match["given"]}, must be '
-                f'{match["wanted"]}{hint}')
-    match = _VALUE_ERROR.search(text)
-    if match:
-        reason = match['reason']
-        bounds = _RANGE.search(reason)
-        if bounds:
-            reason = f'out of range [{bounds["low"]}, {bounds["high"]}]'
-        return f'parameter {match["name"]} = {match["value"]}: {reason}'
-    return f'parameter error: {text}'
 
 
 def main(args: Optional[list] = None) -> int:
