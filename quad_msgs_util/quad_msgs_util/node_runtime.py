@@ -127,7 +127,12 @@ def run_node(factory: Callable[[], Node], args: Optional[Sequence[str]] = None,
         except ValueError as error:
             # Start-up configuration errors (bad parameter, file): one line, no traceback.
             print(f'error: {error}', file=sys.stderr)
-            return 2
+            sys.stdout.flush()
+            sys.stderr.flush()
+            # Leave at once: the half-built rclpy node can deadlock the interpreter's
+            # teardown (seen once: a controller with a missing vehicle file printed this
+            # line and then hung). Nothing is open yet, so there is nothing to close.
+            os._exit(2)
         executor = make_executor()
         executor.add_node(node)
         if isinstance(executor, SingleThreadedExecutor):
