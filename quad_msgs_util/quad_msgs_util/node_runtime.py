@@ -25,13 +25,14 @@ from rclpy.node import Node
 
 def make_executor(kind: Optional[str] = None):  # noqa: ANN201 - rclpy has no common base
     """
-    Return the executor named by ``kind`` or $QUAD_EXECUTOR: 'events' (default) or 'single'.
+    Return the executor named by ``kind`` or $QUAD_EXECUTOR: 'single' (default) or 'events'.
 
-    rclpy's experimental EventsExecutor halves the per-message CPU cost, but in the pinned
-    rclpy its ``spin()`` never fires timers, so :func:`run_node` drives it with
-    ``spin_once`` in a loop.
+    rclpy's experimental EventsExecutor halves the per-message CPU cost (lockstep 1286
+    steps/s against about 600), but in the pinned rclpy its ``spin()`` never fires timers,
+    so :func:`run_node` drives it with ``spin_once`` in a loop; and in one fault test its
+    watchdog timer fired 0.8 s late. It stays opt-in until that is understood.
     """
-    kind = kind or os.environ.get('QUAD_EXECUTOR', 'events')
+    kind = kind or os.environ.get('QUAD_EXECUTOR', 'single')
     if kind == 'events':
         try:
             from rclpy.experimental import EventsExecutor
