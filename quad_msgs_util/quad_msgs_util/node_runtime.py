@@ -27,8 +27,8 @@ def make_executor(kind: Optional[str] = None):  # noqa: ANN201 - rclpy has no co
     """
     Return the executor named by ``kind`` or $QUAD_EXECUTOR: 'single' (default) or 'events'.
 
-    rclpy's experimental EventsExecutor halves the per-message CPU cost (lockstep 1286
-    steps/s against about 600), but in the pinned rclpy its ``spin()`` never fires timers,
+    rclpy's experimental EventsExecutor halves the per-message CPU cost (lockstep 1064-1286
+    steps/s against 863 measured here), but in the pinned rclpy its ``spin()`` never fires timers,
     so :func:`run_node` drives it with ``spin_once`` in a loop; and in one fault test its
     watchdog timer fired 0.8 s late. It stays opt-in until that is understood.
     """
