@@ -187,15 +187,7 @@ class RosProcess:
             except subprocess.TimeoutExpired:
                 continue
         # Anything left in the group (the process itself or a child) is killed.
-        try:
-            os.killpg(self.proc.pid, signal.SIGKILL)
-        except (ProcessLookupError, PermissionError):
-            pass
-        try:
-            self.proc.wait(timeout=5.0)
-        except subprocess.TimeoutExpired:  # pragma: no cover
-            pass
-        self._join()
+        self.kill()
         for stream in (self.proc.stdout, self.proc.stderr):
             if stream is not None:
                 stream.close()
