@@ -44,6 +44,7 @@ setup(
     entry_points={
         'console_scripts': [
             'controller_node = quad_control.controller_node:main',
+            'attitude_sim = quad_control.attitude_sim:main',
             'setpoint = quad_control.setpoint_cli:main',
             'trajectory = quad_control.trajectory_cli:main',
             'run_scenario = quad_control.run_scenario_cli:main',

@@ -10,7 +10,8 @@ quad_control.reference.ReferenceGenerator and quad_control.closed_loop.run_close
 at the same stamp: orientation and angular velocity agree to 1e-9, and no stamp is missing or
 duplicated.
 
-Two scenarios: a held setpoint (roll 0.35 rad), bit-identical (max difference 0), and the paper
+Two scenarios: a held setpoint (roll 0.35 rad), bit-identical (max difference 0), also with
+both nodes composed in one ``attitude_sim`` process; and the paper
 trajectory sent by the ``trajectory`` executable (``--preset paper --duration 5``): 3e-15 against
 the trajectory as trajectory_cli.build_trajectory builds it (time_from_start travels as integer
 nanoseconds, which moves some sample times by one ulp), and bit-identical against the
@@ -54,32 +55,48 @@ def imu_sample(message: Any) -> tuple[int, tuple[float, ...]]:
     return stamp.sec * NS + stamp.nanosec, (o.x, o.y, o.z, o.w, w.x, w.y, w.z)
 
 
+def _plant_parameters(prefix: str, min_subscribers: int) -> list[str]:
+    """Return the plant's --ros-args for a lockstep run (``prefix`` 'plant:' when composed)."""
+    values = {'time_mode': 'lockstep', 'max_sim_time': MAX_SIM_TIME, 'exit_when_done': 'true',
+              'min_subscribers': min_subscribers, 'physics_step': PHYSICS_STEP,
+              'publish_rate': 1.0 / CONTROL_PERIOD,
+              # A state is re-published (same stamp) when no answer comes within
+              # lockstep_timeout. On a loaded machine a 0.5 s stall is possible; 10 s keeps
+              # the record free of such repeats so that a duplicate stamp always means a
+              # real fault.
+              'lockstep_timeout': 10.0}
+    return [arg for name, value in values.items() for arg in ('-p', f'{prefix}{name}:={value}')]
+
+
 def run_lockstep(launcher: Launcher, probe: Probe, install_exe: Any,
-                 send_reference: Any) -> list[tuple[int, tuple[float, ...]]]:
+                 send_reference: Any, composed: bool = False
+                 ) -> list[tuple[int, tuple[float, ...]]]:
     """
     Start the controller, send the reference, run the plant; return the recorded imu samples.
 
     ``send_reference(controller)`` sends the setpoint or trajectory and returns once the
     controller has logged that it accepted it, so the reference is in place before the plant
-    publishes its first state.
+    publishes its first state. ``composed``: both nodes in one ``attitude_sim`` process; the
+    plant then waits for a third imu subscriber, which the test adds once the reference is in.
     """
     from sensor_msgs.msg import Imu
 
     samples = probe.record(Imu, '/imu', reliable_qos(4 * SAMPLES), convert=imu_sample)
-    controller = launcher.start('controller', [
-        install_exe('quad_control', 'controller_node'), '--ros-args',
-        '-p', 'use_sim_time:=true', '-p', f'vehicle_file:={VEHICLE_FILE}'])
-    send_reference(controller)
-    plant = launcher.start('plant', [
-        install_exe('quad_plant', 'plant_node'), '--ros-args',
-        '-p', 'time_mode:=lockstep', '-p', f'max_sim_time:={MAX_SIM_TIME}',
-        '-p', 'exit_when_done:=true', '-p', 'min_subscribers:=2',
-        '-p', f'physics_step:={PHYSICS_STEP}', '-p', f'publish_rate:={1.0 / CONTROL_PERIOD}',
-        '-p', f'vehicle_file:={VEHICLE_FILE}',
-        # A state is re-published (same stamp) when no answer comes within lockstep_timeout.
-        # On a loaded machine a 0.5 s stall is possible; 10 s keeps the record free of such
-        # repeats so that a duplicate stamp always means a real fault.
-        '-p', 'lockstep_timeout:=10.0'])
+    if composed:
+        controller = plant = launcher.start('attitude_sim', [
+            install_exe('quad_control', 'attitude_sim'), '--ros-args',
+            '-p', 'controller:use_sim_time:=true', '-p', f'vehicle_file:={VEHICLE_FILE}',
+            *_plant_parameters('plant:', 3)])
+        send_reference(controller)
+        probe.node.create_subscription(Imu, '/imu', lambda message: None, reliable_qos(10))
+    else:
+        controller = launcher.start('controller', [
+            install_exe('quad_control', 'controller_node'), '--ros-args',
+            '-p', 'use_sim_time:=true', '-p', f'vehicle_file:={VEHICLE_FILE}'])
+        send_reference(controller)
+        plant = launcher.start('plant', [
+            install_exe('quad_plant', 'plant_node'), '--ros-args',
+            '-p', f'vehicle_file:={VEHICLE_FILE}', *_plant_parameters('', 2)])
     probe.spin_until(lambda: not plant.running(), RUN_TIMEOUT, 'the lockstep plant to finish',
                      launcher.describe)
     assert plant.wait(10.0) == 0, plant.describe()
@@ -132,8 +149,9 @@ def compare(dds: list[tuple[int, tuple[float, ...]]],
     return worst
 
 
+@pytest.mark.parametrize('composed', [False, True], ids=['two_processes', 'attitude_sim'])
 def test_lockstep_setpoint_matches_in_process(launcher: Launcher, probe: Probe,
-                                              install_exe: Any) -> None:
+                                              install_exe: Any, composed: bool) -> None:
     from geometry_msgs.msg import Vector3Stamped
 
     publisher = probe.node.create_publisher(Vector3Stamped, '/attitude_setpoint',
@@ -147,11 +165,12 @@ def test_lockstep_setpoint_matches_in_process(launcher: Launcher, probe: Probe,
         controller.wait_for_line(r'setpoint accepted: roll 0\.350000 pitch 0\.000000', 10.0,
                                  start=mark, spin=probe.spin_once)
 
-    dds = run_lockstep(launcher, probe, install_exe, send)
+    dds = run_lockstep(launcher, probe, install_exe, send, composed)
     local = run_in_process(lambda references: references.set_setpoint(ROLL_SETPOINT, 0.0, 0.0))
     worst = compare(dds, local)
-    print(f'setpoint: {len(dds)} imu samples, max |DDS - in-process| = {worst:.3e}; '
-          f'roll at {MAX_SIM_TIME - CONTROL_PERIOD:g} s: {local[-1][1]}')
+    print(f'setpoint ({"attitude_sim" if composed else "two processes"}): {len(dds)} imu '
+          f'samples, max |DDS - in-process| = {worst:.3e}; roll at '
+          f'{MAX_SIM_TIME - CONTROL_PERIOD:g} s: {local[-1][1]}')
 
 
 def test_lockstep_trajectory_matches_in_process(launcher: Launcher, probe: Probe,

@@ -187,17 +187,30 @@ def private_context(domain_id: int) -> Iterator[Any]:
 
 
 class Capture:
-    """Replaces ``publish`` of every publisher of a node: messages are kept, not sent."""
+    """
+    Replaces ``publish`` of every publisher of a node: messages are kept, not sent.
+
+    Serialized messages (what the nodes publish on the control loop) are kept deserialized
+    with rclpy, which checks they are the standard type. Every publisher reports one
+    subscriber, so that lazy publishers publish everything.
+    """
 
     def __init__(self, node: Any) -> None:
         from rclpy.publisher import Publisher
         self.messages: list[tuple[str, Any]] = []
         for publisher in list(vars(node).values()):
             if isinstance(publisher, Publisher):
-                publisher.publish = self._keeper(publisher.topic_name)
+                publisher.publish = self._keeper(publisher)
+                publisher.get_subscription_count = lambda: 1
 
-    def _keeper(self, topic: str) -> Any:
+    def _keeper(self, publisher: Any) -> Any:
+        from rclpy.serialization import deserialize_message
+        topic, msg_type = publisher.topic_name, publisher.msg_type
+
         def keep(message: Any) -> None:
+            if isinstance(message, bytes):
+                message = deserialize_message(message, msg_type)
+            assert isinstance(message, msg_type), (topic, type(message))
             self.messages.append((topic, message))
         return keep
 
@@ -299,6 +312,12 @@ class ImuSource:
         return message
 
 
+def serialize_message(message: Any) -> bytes:
+    """CDR bytes of a message, as a raw subscription hands them to the nodes."""
+    from rclpy.serialization import serialize_message as serialize
+    return serialize(message)
+
+
 def good_command(voltage: float = 6.0) -> Any:
     from sensor_msgs.msg import JointState
     message = JointState()
@@ -319,7 +338,7 @@ def test_plant_motor_command_property(ros_domain_id: int) -> None:
             @given(message=motor_commands())
             def check(message: Any) -> None:
                 received, bad = node.commands_received, node.bad_commands
-                node._on_command(message)
+                node._on_command_raw(serialize_message(message))  # what the subscription gets
                 outcomes['applied' if command_is_valid(message) else 'rejected'] += 1
                 if command_is_valid(message):
                     assert node.commands_received == received + 1, message
@@ -362,7 +381,7 @@ def test_controller_callbacks_property(ros_domain_id: int) -> None:
 
         def still_controls(after: Any) -> None:
             updates = node.updates
-            node._on_imu(source.state())
+            node._on_imu_raw(serialize_message(source.state()))
             node._check_stale()
             node._publish_diagnostics()
             published = capture.take()
@@ -372,7 +391,10 @@ def test_controller_callbacks_property(ros_domain_id: int) -> None:
             assert len(commands) == 1 and len(commands[0].effort) == 4
 
         try:
-            for name, callback, strategy in (('imu', node._on_imu, imu_messages()),
+            def imu_raw(message: Any) -> None:
+                node._on_imu_raw(serialize_message(message))  # what the subscription gets
+
+            for name, callback, strategy in (('imu', imu_raw, imu_messages()),
                                              ('setpoint', node._on_setpoint, setpoints()),
                                              ('trajectory', node._on_trajectory,
                                               trajectories())):
@@ -706,6 +728,34 @@ def test_bad_startup_parameters_one_line_exit_2(launcher: Any, install_exe: Any,
         assert 'Traceback' not in process.text(), process.describe()
 
 
+@pytest.mark.integration
+def test_malformed_ros_arguments_one_line_exit_2(launcher: Any, install_exe: Any) -> None:
+    """``-p`` without ``:=value`` (and a prefix rcl cannot parse): rcl's reason, no traceback."""
+    cases = {'plant_node': ('quad_plant', ['-p', 'k3']),
+             'controller_node': ('quad_control', ['-p', 'k1=0.1']),
+             'attitude_sim': ('quad_control', ['-p', 'uav1/controller:k1:=0.1'])}
+    processes = {exe: launcher.start(f'{exe} bad args', [install_exe(pkg, exe), '--ros-args',
+                                                         *args])
+                 for exe, (pkg, args) in cases.items()}
+    for exe, process in processes.items():
+        assert process.wait(60.0) == 2, process.describe()
+        ours = [line for line in process.stderr.splitlines()
+                if line.startswith('error: invalid ROS arguments: ')]
+        assert len(ours) == 1 and 'parameter override rule' in ours[0], process.describe()
+        assert 'Traceback' not in process.text(), process.describe()
+
+
+@pytest.mark.integration
+def test_attitude_sim_bad_node_parameter_one_line_exit_2(launcher: Any,
+                                                         install_exe: Any) -> None:
+    process = launcher.start('attitude_sim bad gain', [
+        install_exe('quad_control', 'attitude_sim'), '--ros-args', '-p', 'controller:k1:=-0.5'])
+    assert process.wait(60.0) == 2, process.describe()
+    lines = [line for line in process.stderr.splitlines() if line.strip()]
+    assert lines == ['error: parameter k1 = -0.5: out of range [1e-06, 100.0]'], \
+        process.describe()
+
+
 # -- a signal while a callback publishes -----------------------------------------------------
 @pytest.mark.integration
 def test_publish_after_context_shutdown_is_a_clean_stop(ros_domain_id: int) -> None:
@@ -732,3 +782,38 @@ def test_publish_after_context_shutdown_is_a_clean_stop(ros_domain_id: int) -> N
             controller._on_imu(ImuSource().state())
         with pytest.raises(ExternalShutdownException):
             controller._publish_diagnostics()
+
+
+@pytest.mark.integration
+def test_bytes_that_are_no_message_are_rejected_as_malformed(ros_domain_id: int) -> None:
+    """Raw subscriptions get bytes: truncated or foreign ones are counted, never raised."""
+    import random
+    with private_context(ros_domain_id) as context:
+        plant, controller = plant_node(context), controller_node(context)
+        Capture(plant)
+        Capture(controller)
+        rng = random.Random(7)
+        from quad_msgs_util.cdr_codec import ImuEncoder, JointStateEncoder
+        # Exactly one message each (rclpy's serialize_message may add trailing bytes).
+        good_state = ImuEncoder('base_link').encode(10**12, (0.0, 0.0, 0.0, 1.0),
+                                                    (0.0, 0.0, 0.0), (0.0, 0.0, 9.81))
+        good_cmd = JointStateEncoder(ROTORS).encode(10**12, [0.0] * 4, [6.5] * 4)
+        try:
+            garbage = [b'', b'\x00', bytes(rng.randrange(256) for _ in range(200))]
+            for data in garbage + [good_state[:n] for n in range(0, len(good_state), 3)]:
+                controller._on_imu_raw(data)
+            for data in garbage + [good_cmd[:n] for n in range(0, len(good_cmd), 3)]:
+                plant._on_command_raw(data)
+            assert controller.rejected_kinds['imu_malformed'] > len(garbage)
+            assert plant.rejected['malformed'] > len(garbage)
+            assert controller.updates == 0 and plant.commands_received == 0
+            controller._on_imu_raw(good_state)
+            plant._on_command_raw(good_cmd)
+            assert controller.updates == 1
+            # Not classic CDR (an XCDR2 header): left to rclpy's deserializer, which reads it.
+            controller._on_imu_raw(b'\x00\x07\x00\x00' + good_state[4:])
+            assert controller.updates == 2
+            assert plant.commands_received == 1 and plant.voltages == [6.5] * 4
+        finally:
+            plant.destroy_node()
+            controller.destroy_node()

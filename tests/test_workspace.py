@@ -12,7 +12,8 @@ import pytest
 
 EXECUTABLES = {
     'quad_plant': ['plant_node'],
-    'quad_control': ['controller_node', 'setpoint', 'trajectory', 'run_scenario'],
+    'quad_control': ['controller_node', 'attitude_sim', 'setpoint', 'trajectory',
+                     'run_scenario'],
     'quad_msgs_util': ['record', 'analyze'],
 }
 

@@ -114,7 +114,8 @@ for p in "${PACKAGES[@]}"; do
     exit 1
   fi
 done
-for exe in quad_plant/plant_node quad_control/controller_node quad_control/setpoint \
+for exe in quad_plant/plant_node quad_control/controller_node quad_control/attitude_sim \
+           quad_control/setpoint \
            quad_control/trajectory quad_control/run_scenario quad_msgs_util/record \
            quad_msgs_util/analyze; do
   if [ ! -x "install/${exe%%/*}/lib/$exe" ]; then

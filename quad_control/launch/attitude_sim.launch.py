@@ -2,21 +2,52 @@
 Plant + attitude controller, optionally in a namespace (needs a full ROS 2 install).
 
 ros2 launch quad_control attitude_sim.launch.py controller:=fuzzy namespace:=uav1
+ros2 launch quad_control attitude_sim.launch.py composed:=true   # both nodes in one process
+
+``composed:=true`` starts the ``attitude_sim`` executable (the same two nodes, ``plant`` and
+``controller``, in one process: lower command latency); otherwise ``plant_node`` and
+``controller_node`` run as two processes. When a node exits (a bad parameter, say), the
+launch shuts the others down instead of leaving a plant in failsafe.
 """
 
-from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+import tempfile
+
+from launch import LaunchContext, LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction, Shutdown
+from launch.conditions import IfCondition, UnlessCondition
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
+import yaml
+
+
+def _composed(context: LaunchContext, plant_params: PathJoinSubstitution,
+              controller_params: PathJoinSubstitution) -> list:
+    """
+    Return the attitude_sim process, its per-node overrides in a params file.
+
+    ``-p plant:name:=value`` reaches only a node outside any namespace, so the overrides go
+    in a file keyed ``/**/plant`` and ``/**/controller``, which match in every namespace.
+    """
+    value = context.perform_substitution
+    overrides = {
+        '/**/plant': {'ros__parameters': {'time_mode': value(LaunchConfiguration('time_mode'))}},
+        '/**/controller': {'ros__parameters': {
+            'controller': value(LaunchConfiguration('controller')),
+            'use_sim_time': value(LaunchConfiguration('use_sim_time')) == 'true'}},
+    }
+    with tempfile.NamedTemporaryFile('w', prefix='attitude_sim_', suffix='.yaml',
+                                     delete=False) as stream:
+        yaml.safe_dump(overrides, stream)
+    return [Node(package='quad_control', executable='attitude_sim',
+                 namespace=LaunchConfiguration('namespace'), on_exit=Shutdown(),
+                 parameters=[plant_params, controller_params, stream.name])]
 
 
 def generate_launch_description() -> LaunchDescription:
-    """Describe the two nodes and their parameter files."""
+    """Describe the two nodes (two processes, or one when composed) and their parameters."""
     namespace = LaunchConfiguration('namespace')
-    controller = LaunchConfiguration('controller')
-    time_mode = LaunchConfiguration('time_mode')
-    use_sim_time = LaunchConfiguration('use_sim_time')
+    composed = LaunchConfiguration('composed')
     plant_params = PathJoinSubstitution([FindPackageShare('quad_plant'), 'config',
                                          'plant.yaml'])
     controller_params = PathJoinSubstitution([FindPackageShare('quad_control'), 'config',
@@ -28,12 +59,17 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument('time_mode', default_value='realtime',
                               description='realtime or lockstep'),
         DeclareLaunchArgument('use_sim_time', default_value='false',
-                              description='true with time_mode:=lockstep'),
+                              description='controller: true with time_mode:=lockstep'),
+        DeclareLaunchArgument('composed', default_value='false',
+                              description='true: both nodes in one attitude_sim process'),
         Node(package='quad_plant', executable='plant_node', name='plant',
-             namespace=namespace,
-             parameters=[plant_params, {'time_mode': time_mode}]),
+             namespace=namespace, condition=UnlessCondition(composed), on_exit=Shutdown(),
+             parameters=[plant_params, {'time_mode': LaunchConfiguration('time_mode')}]),
         Node(package='quad_control', executable='controller_node', name='controller',
-             namespace=namespace,
-             parameters=[controller_params, {'controller': controller,
-                                             'use_sim_time': use_sim_time}]),
+             namespace=namespace, condition=UnlessCondition(composed), on_exit=Shutdown(),
+             parameters=[controller_params,
+                         {'controller': LaunchConfiguration('controller'),
+                          'use_sim_time': LaunchConfiguration('use_sim_time')}]),
+        OpaqueFunction(function=_composed, args=[plant_params, controller_params],
+                       condition=IfCondition(composed)),
     ])

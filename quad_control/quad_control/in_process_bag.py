@@ -10,10 +10,9 @@ from __future__ import annotations
 from quad_control.closed_loop import ClosedLoopLog
 from quad_msgs_util import topics
 from quad_msgs_util.bag_writer import BagWriter, offered_qos
-from quad_msgs_util.conversions import (imu_message, rotor_joint_state, time_from_nanoseconds,
-                                        vector3_stamped, wrench_stamped)
+from quad_msgs_util.cdr_codec import ImuEncoder, JointStateEncoder
+from quad_msgs_util.conversions import time_from_nanoseconds, vector3_stamped, wrench_stamped
 from rclpy.serialization import serialize_message
-from sensor_msgs.msg import Imu, JointState
 
 _TYPES = {
     topics.IMU: 'sensor_msgs/msg/Imu',
@@ -30,21 +29,24 @@ _TYPES = {
 def write_log_bag(log: ClosedLoopLog, path: str, frame_id: str = 'base_link') -> dict[str, int]:
     """Write ``log`` to a new MCAP bag at ``path`` (stamps = simulated time); return counts."""
     writer = BagWriter(path)
+    # imu and the two JointStates are the bytes the nodes send (the same encoders).
+    imu = ImuEncoder(frame_id)
+    rotors = JointStateEncoder(topics.ROTOR_NAMES)
     try:
         for topic, msgtype in _TYPES.items():
             writer.add_topic('/' + topic, msgtype, [offered_qos('reliable', 'volatile')])
         for plant, reference, output in zip(log.plant, log.references, log.outputs):
             stamp_ns = plant.time_ns
             stamp = time_from_nanoseconds(stamp_ns)
-            messages: list[tuple[str, Imu | JointState | object]] = [
-                (topics.IMU, imu_message(stamp, frame_id, plant.orientation,
-                                         plant.angular_velocity, plant.specific_force)),
+            messages: list[tuple[str, bytes | object]] = [
+                (topics.IMU, imu.encode(stamp_ns, plant.orientation, plant.angular_velocity,
+                                        plant.specific_force)),
                 (topics.ATTITUDE, vector3_stamped(stamp, frame_id,
                                                   (plant.roll, plant.pitch, plant.yaw))),
-                (topics.ROTOR_SPEEDS, rotor_joint_state(stamp, plant.rotor_speeds,
-                                                        plant.voltages)),
-                (topics.MOTOR_COMMAND, rotor_joint_state(stamp, output.rotor_speeds,
-                                                         output.voltages)),
+                (topics.ROTOR_SPEEDS, rotors.encode(stamp_ns, plant.rotor_speeds,
+                                                    plant.voltages)),
+                (topics.MOTOR_COMMAND, rotors.encode(stamp_ns, output.rotor_speeds,
+                                                     output.voltages)),
                 (topics.ATTITUDE_REFERENCE, vector3_stamped(stamp, frame_id, reference.angles)),
                 (topics.CONTROL_EFFORT, wrench_stamped(stamp, frame_id, output.thrust,
                                                        output.torque)),
@@ -52,7 +54,8 @@ def write_log_bag(log: ClosedLoopLog, path: str, frame_id: str = 'base_link') ->
                 (topics.LYAPUNOV_RATE, vector3_stamped(stamp, frame_id, output.lyapunov_rate)),
             ]
             for topic, message in messages:
-                writer.write('/' + topic, stamp_ns, serialize_message(message))
+                data = message if isinstance(message, bytes) else serialize_message(message)
+                writer.write('/' + topic, stamp_ns, data)
     finally:
         counts = writer.close()
     return counts

@@ -7,13 +7,11 @@ one conversion per message.
 
 from __future__ import annotations
 
-import math
 from typing import Sequence
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
-from quad_msgs_util.topics import ROTOR_NAMES
-from sensor_msgs.msg import Imu, JointState
+from sensor_msgs.msg import Imu
 
 NANOSECONDS = 1_000_000_000
 
@@ -77,39 +75,6 @@ def vector3_values(message: Vector3Stamped) -> tuple[float, float, float]:
     """Return the three numbers of a Vector3Stamped."""
     v = message.vector
     return v.x, v.y, v.z
-
-
-def rotor_joint_state(stamp: Time, velocities: Sequence[float],
-                      efforts: Sequence[float]) -> JointState:
-    """sensor_msgs/JointState for the four rotors (velocity rad/s, effort V)."""
-    message = JointState()
-    message.header.stamp = stamp
-    message.name = list(ROTOR_NAMES)
-    message.velocity = [float(v) for v in velocities]
-    message.effort = [float(v) for v in efforts]
-    return message
-
-
-def rotor_efforts(message: JointState) -> list[float]:
-    """
-    Motor voltages from a rotor JointState, ordered rotor_1..rotor_4.
-
-    Raises ValueError (one line) for wrong names, lengths or non-finite values.
-    """
-    names = list(message.name)
-    efforts = list(message.effort)
-    if names:
-        if sorted(names) != sorted(ROTOR_NAMES) or len(names) != len(efforts):
-            raise ValueError(f'motor command names {names} with {len(efforts)} efforts: must '
-                             f'be {", ".join(ROTOR_NAMES)} with one effort each')
-        by_name = dict(zip(names, efforts))
-        efforts = [by_name[name] for name in ROTOR_NAMES]
-    elif len(efforts) != len(ROTOR_NAMES):
-        raise ValueError(f'motor command with {len(efforts)} efforts and no names: must '
-                         f'have {len(ROTOR_NAMES)} (rotor_1..rotor_4 order)')
-    if not all(math.isfinite(v) for v in efforts):
-        raise ValueError(f'motor command efforts {efforts}: must be finite volts')
-    return [float(v) for v in efforts]
 
 
 def wrench_stamped(stamp: Time, frame_id: str, thrust: float,

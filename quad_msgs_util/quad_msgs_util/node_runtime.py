@@ -10,38 +10,37 @@ exits 0 without a traceback.
 from __future__ import annotations
 
 import functools
+import gc
 import math
 import os
 import re
+import signal
 import sys
 import time
 from typing import Any, Callable, Optional, Sequence
 
+from quad_msgs_util.lean_executor import LeanExecutor
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.context import Context
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
 
 
-def make_executor(kind: Optional[str] = None):  # noqa: ANN201 - rclpy has no common base
+def make_executor(kind: Optional[str] = None, context: Optional[Context] = None) -> Executor:
     """
-    Return the executor named by ``kind`` or $QUAD_EXECUTOR: 'single' (default) or 'events'.
+    Return the executor named by ``kind`` or $QUAD_EXECUTOR: 'lean' (default) or 'single'.
 
-    rclpy's experimental EventsExecutor halves the per-message CPU cost (lockstep 1064-1286
-    steps/s against 863 measured here), but in the pinned rclpy its ``spin()`` never fires timers,
-    so :func:`run_node` drives it with ``spin_once`` in a loop; and in one fault test its
-    watchdog timer fired 0.8 s late. It stays opt-in until that is understood.
+    'lean' is :class:`quad_msgs_util.lean_executor.LeanExecutor`, which keeps its wait set
+    between spins and costs about 40 % less CPU a message than rclpy's
+    SingleThreadedExecutor ('single', kept to compare against and as a fallback).
     """
-    kind = kind or os.environ.get('QUAD_EXECUTOR', 'single')
-    if kind == 'events':
-        try:
-            from rclpy.experimental import EventsExecutor
-            return EventsExecutor()
-        except ImportError:  # pragma: no cover - older rclpy
-            return SingleThreadedExecutor()
+    kind = kind or os.environ.get('QUAD_EXECUTOR', 'lean')
+    if kind == 'lean':
+        return LeanExecutor(context=context)
     if kind == 'single':
-        return SingleThreadedExecutor()
-    raise ValueError(f'QUAD_EXECUTOR = {kind!r}: must be events or single')
+        return SingleThreadedExecutor(context=context)
+    raise ValueError(f'QUAD_EXECUTOR = {kind!r}: must be lean or single')
 
 
 def stops_quietly(callback: Callable) -> Callable:
@@ -119,28 +118,46 @@ def parameter_error_line(error: Exception) -> str:
 def run_node(factory: Callable[[], Node], args: Optional[Sequence[str]] = None,
              on_shutdown: Optional[Callable[[Node], None]] = None) -> int:
     """Create the node, spin it until a signal, close it cleanly; return the exit code."""
-    rclpy.init(args=args)
-    node: Optional[Node] = None
+    return run_nodes([factory], args, on_shutdown)
+
+
+def run_nodes(factories: Sequence[Callable[[], Node]], args: Optional[Sequence[str]] = None,
+              on_shutdown: Optional[Callable[[Node], None]] = None) -> int:
+    """
+    Create the nodes, spin them in one executor until a signal, close them; return the code.
+
+    Several nodes in one process is ROS 2's manual composition: each stays a node of its own
+    (name, parameters, topics), and the messages between them never wake another process.
+    """
+    try:
+        rclpy.init(args=args)
+    except rclpy_implementation.RCLError as error:
+        # A malformed --ros-args (e.g. ``-p name`` without ``:=value``): rcl's reason, one line.
+        reason = ' '.join(str(error).split()).split(', at /')[0]
+        print(f'error: invalid ROS arguments: {reason}', file=sys.stderr)
+        return 2
+    nodes: list[Node] = []
     code = 0
     try:
         try:
-            node = factory()
+            for factory in factories:
+                nodes.append(factory())
         except ValueError as error:
             # Start-up configuration errors (bad parameter, file): one line, no traceback.
             print(f'error: {error}', file=sys.stderr)
             sys.stdout.flush()
             sys.stderr.flush()
-            # Leave at once: the half-built rclpy node can deadlock the interpreter's
+            # Leave at once: a half-built rclpy node can deadlock the interpreter's
             # teardown (seen once: a controller with a missing vehicle file printed this
-            # line and then hung). Nothing is open yet, so there is nothing to close.
+            # line and then hung). Nothing has run yet, so there is nothing to close.
             os._exit(2)
         executor = make_executor()
-        executor.add_node(node)
-        if isinstance(executor, SingleThreadedExecutor):
-            executor.spin()
-        else:
-            while rclpy.ok(context=node.context):
-                executor.spin_once(timeout_sec=0.1)
+        for node in nodes:
+            executor.add_node(node)
+        # Everything built so far (modules, the nodes) lives as long as the process: keep
+        # it out of the cyclic collector, whose full passes over it took milliseconds.
+        gc.freeze()
+        executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except SystemExit as stop:
@@ -149,10 +166,16 @@ def run_node(factory: Callable[[], Node], args: Optional[Sequence[str]] = None,
         # SIGTERM/SIGINT shut the context down while a callback was publishing or the
         # executor was waiting: rclpy then raises from inside spin. That is a normal stop;
         # anything raised while the context is still valid is a real error.
-        if node is None or rclpy.ok(context=node.context):
+        if not nodes or rclpy.ok(context=nodes[0].context):
             raise
     finally:
-        if node is not None:
+        # A second SIGINT must not break the close: ros2 launch, when its stdin is not a
+        # terminal, forwards its own SIGINT on top of the one the process group got, and that
+        # one used to land in destroy_node() as a KeyboardInterrupt traceback. A SIGTERM now
+        # ends the process at once, without a traceback.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        for node in nodes:
             if on_shutdown is not None:
                 on_shutdown(node)
             node.destroy_node()

@@ -7,8 +7,9 @@ import time
 from typing import Callable, Sequence
 
 from quad_msgs_util import topics
+from quad_msgs_util.node_runtime import make_executor
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 
@@ -25,7 +26,7 @@ def publish_when_matched(node: Node, publisher: Publisher, message: object,
     without it, 0 of 40 with it). Returns False (nothing published) when no
     subscriber appeared in time.
     """
-    executor = SingleThreadedExecutor(context=node.context)
+    executor = make_executor(context=node.context)
     executor.add_node(node)
     try:
         deadline = time.monotonic() + timeout

@@ -138,9 +138,10 @@ def _spin(node: Any, executor: Any, stop: _StopFlag, drain_limit: float) -> None
 
 def _record(a: argparse.Namespace, ros_args: Sequence[str]) -> int:
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
     from rclpy.signals import SignalHandlerOptions
 
+    from quad_msgs_util.node_runtime import make_executor
     from quad_msgs_util.recorder_node import RecorderNode
 
     try:
@@ -166,7 +167,7 @@ def _record(a: argparse.Namespace, ros_args: Sequence[str]) -> int:
                              f'{" ".join(str(err).split())}\n')
             rc = 1
         else:
-            executor = SingleThreadedExecutor()
+            executor = make_executor()
             executor.add_node(node)
             print(f'recording to {a.output} ({a.storage}); Ctrl-C to stop', flush=True)
             _spin(node, executor, stop, a.drain)

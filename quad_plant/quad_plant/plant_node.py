@@ -18,12 +18,12 @@ Reliability (each behaviour is injected by a test, tests/test_reliability_*.py):
   voltage on all four motors (thrust = weight, no torque) or ``off`` = every motor at
   ``voltage_min``. /diagnostics goes WARN at once (``failsafe: true``); the first valid
   command afterwards releases it (OK again) without a restart.
-* Bad motor commands (unknown or duplicate joint names, wrong lengths, NaN/Inf) are
-  rejected: the last good command stays in force (and goes stale into the failsafe if
-  nothing good follows). Finite voltages outside [voltage_min, voltage_max] are clamped
-  (as the supply would) and counted. Each kind has a counter in /diagnostics
-  (``rejected_<kind>``, ``clamped_commands``); ``last_error`` holds the latest reason and
-  the log repeats it, throttled.
+* Bad motor commands (unknown or duplicate joint names, wrong lengths, NaN/Inf, bytes that
+  are no JointState) are rejected: the last good command stays in force (and goes stale
+  into the failsafe if nothing good follows). Finite voltages outside
+  [voltage_min, voltage_max] are clamped (as the supply would) and counted. Each kind has
+  a counter in /diagnostics (``rejected_<kind>``, ``clamped_commands``); ``last_error``
+  holds the latest reason and the log repeats it, throttled.
 * Start-up parameter errors are one line on stderr and exit code 2 (no traceback); run-time
   changes are validated and a rejected value keeps the old one.
 * /diagnostics is published every second and at once on a failsafe transition;
@@ -32,19 +32,21 @@ Reliability (each behaviour is injected by a test, tests/test_reliability_*.py):
 
 from __future__ import annotations
 
-from collections import deque
 import math
 import time
-from typing import Optional
+from typing import Optional, Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
 from quad_msgs_util import topics
-from quad_msgs_util.conversions import (imu_message, rotor_joint_state, stamp_nanoseconds,
-                                        time_from_nanoseconds, vector3_stamped)
+from quad_msgs_util.cdr_codec import decode_joint_state, ImuEncoder, JointStateEncoder
+from quad_msgs_util.conversions import (stamp_nanoseconds, time_from_nanoseconds,
+                                        vector3_stamped)
+from quad_msgs_util.latency_histogram import LatencyHistogram
 from quad_msgs_util.node_runtime import (parameter_error_line, run_node, stops_quietly,
                                          ThrottledWarnings)
+from quad_msgs_util.raw_input import MalformedMessage, read_raw
 from quad_plant.attitude import rotation_matrix
 from quad_plant.disturbance import DisturbanceSchedule, TorquePulse
 from quad_plant.simulation import MODES, Simulation
@@ -59,9 +61,8 @@ from sensor_msgs.msg import Imu, JointState
 
 TIME_MODES = ('realtime', 'lockstep')
 FAILSAFES = ('hover', 'off')
-LATENCY_WINDOW = 60000
 #: Kinds of rejected motor commands, each counted in /diagnostics as ``rejected_<kind>``.
-COMMAND_ERRORS = ('unknown_name', 'names', 'length', 'non_finite')
+COMMAND_ERRORS = ('unknown_name', 'names', 'length', 'non_finite', 'malformed')
 #: Latencies outside [0, this] s come from a clock far off (or a forged stamp): not recorded.
 MAX_PLAUSIBLE_LATENCY = 60.0
 LOG_THROTTLE = 2.0  # s between two log lines about the same kind of bad input
@@ -75,16 +76,16 @@ class CommandError(ValueError):
         self.kind = kind
 
 
-def command_voltages(message: JointState) -> list[float]:
+def command_voltages(names: Sequence[str], efforts: Sequence[float]) -> list[float]:
     """
-    Return the motor voltages of a rotor JointState, ordered rotor_1..rotor_4.
+    Return the motor voltages of a rotor JointState's names and efforts, ordered rotor_1..4.
 
     Names, when given, must be rotor_1..rotor_4 in any order, each once, with one effort
     each; without names there must be exactly four efforts (rotor order). Raises
     :class:`CommandError` (one line, with its kind) otherwise or for NaN/Inf efforts.
     """
-    names = list(message.name)
-    efforts = list(message.effort)
+    names = list(names)
+    efforts = list(efforts)
     rotors = topics.ROTOR_NAMES
     if names:
         unknown = [n for n in names if n not in rotors]
@@ -215,8 +216,11 @@ class PlantNode(Node):
         self.clock_pub = (self.create_publisher(ClockMessage, topics.CLOCK, qos)
                           if self.time_mode == 'lockstep' else None)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos)
-        self.create_subscription(JointState, topics.MOTOR_COMMAND, self._on_command,
-                                 topics.command_qos())
+        # Taken raw and read by quad_msgs_util.cdr_codec, like the imu it sends.
+        self.create_subscription(JointState, topics.MOTOR_COMMAND, self._on_command_raw,
+                                 topics.command_qos(), raw=True)
+        self.imu_encoder = ImuEncoder(self.frame_id)
+        self.rotor_encoder = JointStateEncoder(topics.ROTOR_NAMES)
 
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.commands_received = 0
@@ -231,7 +235,7 @@ class PlantNode(Node):
         self.failsafe_active = False
         self.done = False
         self.last_error = ''
-        self.latencies: deque[float] = deque(maxlen=LATENCY_WINDOW)
+        self.latencies = LatencyHistogram()
         self.voltages = [self.sim.hover_voltage] * 4
         self.last_command_wall = time.monotonic()
         self.awaiting_ns: Optional[int] = None
@@ -283,35 +287,47 @@ class PlantNode(Node):
 
     # -- publishing -------------------------------------------------------------------
     def _publish_state(self, stamp_ns: int) -> None:
-        """Publish every sensor topic with one stamp."""
+        """
+        Publish every sensor topic with one stamp; imu first, since the controller answers it.
+
+        attitude, rotor_speeds and odom are built only while someone subscribes to them
+        (lazy publishing): at 500 Hz that saves a third of the plant's publishing cost when
+        nothing records or plots them. imu and /clock are always published.
+        """
         snapshot = self.sim.snapshot()
-        stamp = time_from_nanoseconds(stamp_ns)
+        self.imu_pub.publish(self.imu_encoder.encode(
+            stamp_ns, snapshot.orientation, snapshot.angular_velocity, snapshot.specific_force))
         self.states_published += 1
+        stamp = time_from_nanoseconds(stamp_ns)
         if self.clock_pub is not None and stamp_ns >= self.next_clock_ns:
             self.clock_pub.publish(ClockMessage(clock=stamp))
             self.next_clock_ns = stamp_ns + self.clock_period_ns
-        self.imu_pub.publish(imu_message(stamp, self.frame_id, snapshot.orientation,
-                                         snapshot.angular_velocity, snapshot.specific_force))
-        self.attitude_pub.publish(vector3_stamped(
-            stamp, self.frame_id, (snapshot.roll, snapshot.pitch, snapshot.yaw)))
-        self.rotor_pub.publish(rotor_joint_state(stamp, snapshot.rotor_speeds,
-                                                 snapshot.voltages))
-        if self.odom_pub is not None:
-            odom = Odometry()
-            odom.header.stamp = stamp
-            odom.header.frame_id = self.world_frame_id
-            odom.child_frame_id = self.frame_id
-            pose = odom.pose.pose
-            pose.position.x, pose.position.y, pose.position.z = snapshot.position
-            o = pose.orientation
-            o.x, o.y, o.z, o.w = snapshot.orientation
-            rot = rotation_matrix(snapshot.roll, snapshot.pitch, snapshot.yaw)
-            vx, vy, vz = snapshot.velocity
-            body = [rot[0][i] * vx + rot[1][i] * vy + rot[2][i] * vz for i in range(3)]
-            twist = odom.twist.twist
-            twist.linear.x, twist.linear.y, twist.linear.z = body
-            twist.angular.x, twist.angular.y, twist.angular.z = snapshot.angular_velocity
-            self.odom_pub.publish(odom)
+        if self.attitude_pub.get_subscription_count():
+            self.attitude_pub.publish(vector3_stamped(
+                stamp, self.frame_id, (snapshot.roll, snapshot.pitch, snapshot.yaw)))
+        if self.rotor_pub.get_subscription_count():
+            self.rotor_pub.publish(self.rotor_encoder.encode(stamp_ns, snapshot.rotor_speeds,
+                                                             snapshot.voltages))
+        if self.odom_pub is not None and self.odom_pub.get_subscription_count():
+            self.odom_pub.publish(self._odometry(stamp, snapshot))
+
+    def _odometry(self, stamp, snapshot) -> Odometry:  # noqa: ANN001 - Time, PlantState
+        """Pose in the world frame (ENU), twist in the body frame (FLU, REP-105)."""
+        odom = Odometry()
+        odom.header.stamp = stamp
+        odom.header.frame_id = self.world_frame_id
+        odom.child_frame_id = self.frame_id
+        pose = odom.pose.pose
+        pose.position.x, pose.position.y, pose.position.z = snapshot.position
+        o = pose.orientation
+        o.x, o.y, o.z, o.w = snapshot.orientation
+        rot = rotation_matrix(snapshot.roll, snapshot.pitch, snapshot.yaw)
+        vx, vy, vz = snapshot.velocity
+        body = [rot[0][i] * vx + rot[1][i] * vy + rot[2][i] * vz for i in range(3)]
+        twist = odom.twist.twist
+        twist.linear.x, twist.linear.y, twist.linear.z = body
+        twist.angular.x, twist.angular.y, twist.angular.z = snapshot.angular_velocity
+        return odom
 
     def _finished(self) -> bool:
         """Tell whether max_sim_time is reached; stop the plant (and the process if asked)."""
@@ -408,14 +424,32 @@ class PlantNode(Node):
         return clamped
 
     @stops_quietly
+    def _on_command_raw(self, data: bytes) -> None:
+        """Read a serialized JointState directly (see quad_msgs_util.cdr_codec) and apply it."""
+        try:
+            reading = read_raw(data, decode_joint_state, JointState)
+        except MalformedMessage as error:
+            self._reject_command(CommandError('malformed', str(error)))
+            return
+        if isinstance(reading, JointState):
+            self._on_command(reading)
+        else:
+            self._apply_command(reading.stamp_ns, reading.name, reading.effort)
+
+    @stops_quietly
     def _on_command(self, message: JointState) -> None:
+        """Take a motor command message (see :meth:`_apply_command`)."""
+        self._apply_command(stamp_nanoseconds(message.header.stamp), message.name,
+                            message.effort)
+
+    def _apply_command(self, stamp_ns: int, names: Sequence[str],
+                       efforts: Sequence[float]) -> None:
         """Take a motor command; in lockstep, step when it answers the awaited state."""
         try:
-            voltages = self._clamp_command(command_voltages(message))
+            voltages = self._clamp_command(command_voltages(names, efforts))
         except CommandError as error:
             self._reject_command(error)
             return
-        stamp_ns = stamp_nanoseconds(message.header.stamp)
         self.commands_received += 1
         if self.commands_received == 1:
             self.get_logger().info(f'first motor command at t={self.sim.time:.3f} s')
@@ -441,12 +475,8 @@ class PlantNode(Node):
 
     # -- diagnostics ------------------------------------------------------------------
     def latency_percentiles(self) -> tuple[float, float, float]:
-        """p50, p99 and max of the recent command latencies [s]."""
-        if not self.latencies:
-            return math.nan, math.nan, math.nan
-        ordered = sorted(self.latencies)
-        count = len(ordered)
-        return (ordered[count // 2], ordered[min(count - 1, int(0.99 * count))], ordered[-1])
+        """p50, p99 and max of the command latencies since the start [s] (to 0.01 ms)."""
+        return self.latencies.percentiles(0.5, 0.99, 1.0)
 
     @stops_quietly
     def _publish_diagnostics(self) -> None:

@@ -11,13 +11,17 @@ DDS benchmarks of the two nodes, next to a bare rclpy ping-pong measured in the 
   from the state's stamp to the command that answers it, as the plant measures it (p50, p99,
   max of its shutdown line; /diagnostics latency_*_ms as a cross-check); missed cycles from
   the ``imu`` stamps a probe subscriber receives: every gap > 1.5 periods counts
-  round(gap / period) - 1 missed cycles. Target p99 < 2 ms.
+  round(gap / period) - 1 missed cycles. Target p99 < 2 ms. The probe takes imu raw and
+  reads only the stamp, on the LeanExecutor, so that it loads the 2 cores as little as it can.
+* both again with the two nodes composed in one ``attitude_sim`` process (same parameters,
+  prefixed ``plant:`` / ``controller:``): rows marked "(attitude_sim)".
 * floor: a bare rclpy ping-pong, two processes, SingleThreadedExecutor each, reliable depth 10
   like the nodes: sensor_msgs/Imu out, sensor_msgs/JointState (four rotors, as motor_command)
   back with the same stamp. Back-to-back (the next ping leaves when the reply arrives, as in
   lockstep): round trips per second, the floor of the lockstep rate. Paced at 500 Hz by an
   rclpy timer: round-trip p50/p99/max, the floor of the realtime latency. It runs before and
-  after the node runs; the floor is the mean of the two.
+  after the node runs; the floor is the mean of the two. $BENCH_EXECUTOR=lean runs it on the
+  nodes' LeanExecutor instead (events: rclpy's EventsExecutor), to compare executors.
 
 Every process gets ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and ROS_DOMAIN_ID from
 --domain-base (default 80): base (ping-pong), base+1 (lockstep), base+2 (realtime).
@@ -73,6 +77,9 @@ def _executor() -> Any:
     if os.environ.get('BENCH_EXECUTOR') == 'events':
         from rclpy.experimental import EventsExecutor
         return EventsExecutor()
+    if os.environ.get('BENCH_EXECUTOR') == 'lean':
+        from quad_msgs_util.lean_executor import LeanExecutor
+        return LeanExecutor()
     from rclpy.executors import SingleThreadedExecutor
     return SingleThreadedExecutor()
 
@@ -231,19 +238,29 @@ def _stats_ms(ordered: list[float]) -> dict[str, Optional[float]]:
 
 
 def role_probe(period: float, idle_s: float, max_s: float) -> int:
-    """Record imu stamps and the plant's /diagnostics until the plant goes quiet; print JSON."""
+    """
+    Record imu stamps and the plant's /diagnostics until the plant goes quiet; print JSON.
+
+    The probe must not load the machine it measures: it takes imu raw (serialized CDR) and
+    reads only the stamp, and it runs on the nodes' LeanExecutor.
+    """
+    import struct
+
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
-    from rclpy.executors import SingleThreadedExecutor
+    from quad_msgs_util.lean_executor import LeanExecutor
     from sensor_msgs.msg import Imu
     rclpy.init()
     node = rclpy.create_node('bench_probe')
     stamps: list[int] = []
     arrivals: list[float] = []
     diagnostics: dict[str, dict[str, str]] = {'plant': {}, 'controller': {}}
+    # CDR: 4-byte encapsulation header (little endian here), then header.stamp sec, nanosec.
+    stamp_of = struct.Struct('<iI').unpack_from
 
-    def on_imu(message: Imu) -> None:
-        stamps.append(message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec)
+    def on_imu(serialized: bytes) -> None:
+        sec, nanosec = stamp_of(serialized, 4)
+        stamps.append(sec * 1_000_000_000 + nanosec)
         arrivals.append(time.monotonic())
 
     def on_diagnostics(message: DiagnosticArray) -> None:
@@ -252,9 +269,9 @@ def role_probe(period: float, idle_s: float, max_s: float) -> int:
                 if status.name.endswith(f': {kind}'):
                     diagnostics[kind] = {kv.key: kv.value for kv in status.values}
 
-    node.create_subscription(Imu, 'imu', on_imu, _qos())
+    node.create_subscription(Imu, 'imu', on_imu, _qos(), raw=True)
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, _qos())
-    executor = SingleThreadedExecutor()
+    executor = LeanExecutor()
     executor.add_node(node)
     print(READY, flush=True)
     t0 = time.monotonic()
@@ -379,19 +396,33 @@ def _start_controller(env: dict[str, str], params: dict[str, Any],
     return ctl
 
 
+def _start_sim(env: dict[str, str], plant_params: dict[str, Any],
+               controller_params: dict[str, Any]) -> benchlib.Process:
+    """One ``attitude_sim`` process: both nodes, parameters prefixed with the node name."""
+    params = {f'plant:{k}': v for k, v in plant_params.items()}
+    params.update({f'controller:{k}': v for k, v in controller_params.items()})
+    return benchlib.Process('attitude_sim', _node_cmd('quad_control', 'attitude_sim', params),
+                            env)
+
+
 def run_lockstep(domain: int, sim_time: float, profile_dir: Optional[str] = None,
-                 controller_params: Optional[dict[str, Any]] = None) -> dict[str, Any]:
+                 controller_params: Optional[dict[str, Any]] = None,
+                 composed: bool = False) -> dict[str, Any]:
     """One lockstep run; control steps per second between the first and last progress line."""
     env = benchlib.ros_env(domain)
     prof = (lambda name: os.path.join(profile_dir, f'{name}.prof')) if profile_dir else \
         (lambda name: None)
-    ctl = _start_controller(env, controller_params or {'use_sim_time': 'true'},
-                            prof('controller'))
-    plant = None
+    controller_params = controller_params or {'use_sim_time': 'true'}
+    plant_params = {'time_mode': 'lockstep', 'max_sim_time': sim_time, 'exit_when_done': 'true'}
+    if composed:
+        ctl = plant = _start_sim(env, plant_params, controller_params)
+    else:
+        ctl = _start_controller(env, controller_params, prof('controller'))
+        plant = None
     try:
-        plant = benchlib.Process('plant', _node_cmd(
-            'quad_plant', 'plant_node', {'time_mode': 'lockstep', 'max_sim_time': sim_time,
-                                         'exit_when_done': 'true'}, prof('plant')), env)
+        if not composed:
+            plant = benchlib.Process('plant', _node_cmd('quad_plant', 'plant_node',
+                                                        plant_params, prof('plant')), env)
         code = plant.wait(timeout=max(120.0, 20 * sim_time))
         if code is None:
             plant.stop()
@@ -425,16 +456,18 @@ def run_lockstep(domain: int, sim_time: float, profile_dir: Optional[str] = None
         # second-to-last progress line (the process is still sampled there).
         (w0, s0), (w1, s1) = progress[0], progress[-2]
         steps = per_sim_s * (s1 - s0)
+        processes = (plant,) if composed else (plant, ctl)
         out['cpu_us_per_step'] = {
             p.name: (1e6 * cpu / steps if cpu is not None else None)
-            for p, cpu in ((plant, plant.cpu_between(w0, w1)), (ctl, ctl.cpu_between(w0, w1)))}
+            for p, cpu in ((p, p.cpu_between(w0, w1)) for p in processes)}
     return out
 
 
-def run_realtime(domain: int, duration: float, rate: float) -> dict[str, Any]:
+def run_realtime(domain: int, duration: float, rate: float,
+                 composed: bool = False) -> dict[str, Any]:
     """One realtime run at ``rate``: plant latency line, probe gaps, plant diagnostics."""
     env = benchlib.ros_env(domain)
-    ctl = _start_controller(env, {})
+    ctl = None if composed else _start_controller(env, {})
     probe = plant = None
     try:
         probe = benchlib.Process('probe', _this('--role', 'probe', '--period', str(1.0 / rate),
@@ -443,7 +476,11 @@ def run_realtime(domain: int, duration: float, rate: float) -> dict[str, Any]:
             raise RuntimeError('probe did not start:\n' + probe.text()[-2000:])
         params = {'time_mode': 'realtime', 'publish_rate': rate, 'max_sim_time': duration,
                   'exit_when_done': 'true'}
-        plant = benchlib.Process('plant', _node_cmd('quad_plant', 'plant_node', params), env)
+        if composed:
+            plant = ctl = _start_sim(env, params, {})
+        else:
+            plant = benchlib.Process('plant', _node_cmd('quad_plant', 'plant_node', params),
+                                     env)
         if plant.wait(timeout=duration + 60.0) is None:
             plant.stop()
         if probe.wait(timeout=15.0) is None:
@@ -451,10 +488,9 @@ def run_realtime(domain: int, duration: float, rate: float) -> dict[str, Any]:
         probe_result = _result_of(probe)
         plant_text = plant.text()
     finally:
-        for process in (plant, probe):
+        for process in (plant, probe, ctl):
             if process is not None:
                 process.stop()
-        ctl.stop()
     parsed = _parse_plant(plant_text)
     out = {'duration_s': duration, 'rate_hz': rate, 'plant_exit': plant.proc.returncode,
            'controller_exit': ctl.proc.returncode, **parsed, 'probe': probe_result}
@@ -492,6 +528,78 @@ def _mean(*values: Optional[float]) -> Optional[float]:
     return sum(good) / len(good) if good else None
 
 
+def _lockstep_rows(key: str, where: str, lockstep: dict[str, Any], sim_time: float,
+                   floor_rate: Optional[float], floor_cpu: dict[str, Optional[float]]
+                   ) -> list[dict[str, Any]]:
+    """Rows of one lockstep run (``where``: which processes ran the nodes)."""
+    metric = f'DDS lockstep control steps/s ({where})'
+    if 'steps_per_s' not in lockstep:
+        return [benchlib.error_row(f'dds.{key}lockstep_steps_per_s', metric,
+                                   lockstep.get('error', '?')[:300], target='>= 1000/s')]
+    st = lockstep['stopped']
+    rows = [benchlib.row(
+        f'dds.{key}lockstep_steps_per_s', metric, '/s', lockstep['steps_per_s'], floor_rate,
+        'ping-pong', lower_is_better=False, target='>= 1000/s',
+        check=lambda ours, _r: ours >= TARGET_LOCKSTEP,
+        note=(f'{sim_time:g} s simulated, {st["commands"]} commands, '
+              f'{st["lockstep_timeouts"]} lockstep timeouts, real-time factor '
+              f'{lockstep["real_time_factor"]:.2f}; plant-measured step round trip p50 '
+              f'{st["latency_p50_ms"]:.2f} ms p99 {st["latency_p99_ms"]:.2f} ms'))]
+    cpu = lockstep.get('cpu_us_per_step') or {}
+    if cpu and None not in cpu.values():
+        ref_cpu = (floor_cpu['ping'] + floor_cpu['pong']
+                   if None not in floor_cpu.values() else None)
+        rows.append(benchlib.row(
+            f'dds.{key}lockstep_cpu_us_per_step', f'DDS lockstep CPU per step ({where})', 'us',
+            sum(cpu.values()), ref_cpu, 'ping-pong', lower_is_better=True,
+            note=(' + '.join(f'{name} {us:.0f} us' for name, us in cpu.items())
+                  + ' of CPU (user + system, /proc) per control step; reference: ping + pong '
+                  'CPU per round trip. Less sensitive to other load than steps/s')))
+    return rows
+
+
+def _realtime_rows(key: str, where: str, realtime: dict[str, Any], duration: float,
+                   rate: float, floor: dict[str, Optional[float]]) -> list[dict[str, Any]]:
+    """Rows of one realtime run (``where``: which processes ran the nodes)."""
+    stopped = realtime.get('stopped')
+    probe = realtime.get('probe', {})
+    label = f'DDS realtime {rate:g} Hz latency'
+    rows = []
+    if not stopped:
+        return [benchlib.error_row(f'dds.{key}realtime_latency_p99_ms', f'{label} p99 ({where})',
+                                   realtime.get('error', '?')[:300], target='< 2 ms')]
+    diagnostics = probe.get('plant_diagnostics', {})
+    for field, target in (('p50', ''), ('p99', '< 2 ms'), ('max', '')):
+        rows.append(benchlib.row(
+            f'dds.{key}realtime_latency_{field}_ms', f'{label} {field} ({where})', 'ms',
+            stopped[f'latency_{field}_ms'], floor[f'{field}_ms'], 'ping-pong@500Hz',
+            lower_is_better=True, target=target,
+            check=(lambda ours, _r: ours < TARGET_P99_MS) if target else None,
+            note=(f'{stopped["commands"]} commands in {duration:g} s (first state seen '
+                  f'{realtime.get("probe_first_message_after_plant_start_s", 0):.1f} s after '
+                  f'the plant started: discovery), {stopped["failsafe_entries"]} failsafe '
+                  f'entries (start-up), /diagnostics at the end: p50 '
+                  f'{diagnostics.get("latency_p50_ms", "?")} p99 '
+                  f'{diagnostics.get("latency_p99_ms", "?")} ms') if field == 'p50' else ''))
+    if probe.get('missed_cycles') is None:
+        rows.append(benchlib.error_row(f'dds.{key}realtime_missed_cycles',
+                                       f'DDS realtime {rate:g} Hz missed cycles ({where})',
+                                       str(probe.get('error', 'no probe result'))[:300]))
+        return rows
+    rows.append(benchlib.row(
+        f'dds.{key}realtime_missed_cycles', f'DDS realtime {rate:g} Hz missed cycles ({where})',
+        '', max(probe['deficit'], 0),
+        note=(f'imu stamps at a probe: {probe["received"]} received of {probe["expected"]} '
+              f'expected over {probe["span_s"]:.1f} s (first to last stamp); '
+              f'{probe["missed_cycles"]} cycles missing by the gaps > 1.5 periods (a late '
+              f'tick also counts), largest gap {probe["max_gap_ms"]:.1f} ms')))
+    rows.append(benchlib.row(
+        f'dds.{key}realtime_late_cycles',
+        f'DDS realtime {rate:g} Hz gaps > 1.5 periods ({where})', '',
+        probe['gaps_over_1_5_periods']))
+    return rows
+
+
 def collect(quick: bool = False, domain_base: int = DEFAULT_DOMAIN_BASE) -> dict[str, Any]:
     """Ping-pong, lockstep, realtime, ping-pong; return rows and details."""
     burst_s, paced_s = (2.0, 3.0) if quick else (4.0, 6.0)
@@ -515,11 +623,17 @@ def collect(quick: bool = False, domain_base: int = DEFAULT_DOMAIN_BASE) -> dict
         return out
 
     ping_a = guarded('ping-pong (before)', run_pingpong, domain_base, burst_s, paced_s, rate)
-    lockstep = guarded('lockstep', run_lockstep, domain_base + 1, sim_time)
-    realtime = guarded('realtime', run_realtime, domain_base + 2, duration, rate)
+    runs = {}
+    for key, composed in (('', False), ('sim_', True)):
+        runs[key] = (guarded(f'lockstep{" attitude_sim" if composed else ""}', run_lockstep,
+                             domain_base + 1, sim_time, None, None, composed),
+                     guarded(f'realtime{" attitude_sim" if composed else ""}', run_realtime,
+                             domain_base + 2, duration, rate, composed))
     ping_b = guarded('ping-pong (after)', run_pingpong, domain_base, burst_s, paced_s, rate)
-    details.update({'pingpong_before': ping_a, 'lockstep': lockstep, 'realtime': realtime,
-                    'pingpong_after': ping_b})
+    details.update({'pingpong_before': ping_a, 'pingpong_after': ping_b,
+                    'lockstep': runs[''][0], 'realtime': runs[''][1],
+                    'attitude_sim_lockstep': runs['sim_'][0],
+                    'attitude_sim_realtime': runs['sim_'][1]})
 
     def ping(key: str, field: str) -> Optional[float]:
         return _mean(*(p.get(key, {}).get(field) for p in (ping_a, ping_b)))
@@ -530,70 +644,11 @@ def collect(quick: bool = False, domain_base: int = DEFAULT_DOMAIN_BASE) -> dict
     floor = {f: ping('paced', f) for f in ('p50_ms', 'p99_ms', 'max_ms')}
     details['floor'] = {'round_trips_per_s': floor_rate, 'cpu_us_per_round_trip': floor_cpu,
                         **{f'paced_{k}': v for k, v in floor.items()}}
-    ref_burst = 'ping-pong'
-    ref_paced = 'ping-pong@500Hz'
     rows = []
-    if 'steps_per_s' in lockstep:
-        st = lockstep['stopped']
-        rows.append(benchlib.row(
-            'dds.lockstep_steps_per_s', 'DDS lockstep control steps/s', '/s',
-            lockstep['steps_per_s'], floor_rate, ref_burst, lower_is_better=False,
-            target='>= 1000/s', check=lambda ours, _r: ours >= TARGET_LOCKSTEP,
-            note=(f'{sim_time:g} s simulated, {st["commands"]} commands, '
-                  f'{st["lockstep_timeouts"]} lockstep timeouts, real-time factor '
-                  f'{lockstep["real_time_factor"]:.2f}; plant-measured step round trip p50 '
-                  f'{st["latency_p50_ms"]:.2f} ms p99 {st["latency_p99_ms"]:.2f} ms')))
-        cpu = lockstep.get('cpu_us_per_step') or {}
-        if cpu.get('plant') is not None and cpu.get('controller') is not None:
-            ref_cpu = (floor_cpu['ping'] + floor_cpu['pong']
-                       if None not in floor_cpu.values() else None)
-            rows.append(benchlib.row(
-                'dds.lockstep_cpu_us_per_step', 'DDS lockstep CPU per step (both nodes)', 'us',
-                cpu['plant'] + cpu['controller'], ref_cpu, 'ping-pong', lower_is_better=True,
-                note=(f'plant {cpu["plant"]:.0f} us + controller {cpu["controller"]:.0f} us of '
-                      'CPU (user + system, /proc) per control step; reference: ping + pong '
-                      'CPU per round trip. Less sensitive to other load than steps/s')))
-    else:
-        rows.append(benchlib.error_row('dds.lockstep_steps_per_s', 'DDS lockstep control '
-                                       'steps/s', lockstep.get('error', '?')[:300],
-                                       target='>= 1000/s'))
-    stopped = realtime.get('stopped')
-    probe = realtime.get('probe', {})
-    label = f'DDS realtime {rate:g} Hz latency'
-    if stopped:
-        for field, name, target in (('p50', 'p50', ''), ('p99', 'p99', '< 2 ms'),
-                                    ('max', 'max', '')):
-            rows.append(benchlib.row(
-                f'dds.realtime_latency_{field}_ms', f'{label} {name}', 'ms',
-                stopped[f'latency_{field}_ms'], floor[f'{field}_ms'], ref_paced,
-                lower_is_better=True, target=target,
-                check=(lambda ours, _r: ours < TARGET_P99_MS) if target else None,
-                note=(f'{stopped["commands"]} commands in {duration:g} s (first state '
-                      f'seen {realtime.get("probe_first_message_after_plant_start_s", 0):.1f}'
-                      ' s after the plant started: discovery), '
-                      f'{stopped["failsafe_entries"]} failsafe entries (start-up), '
-                      f'/diagnostics at the end: p50 '
-                      f'{probe.get("plant_diagnostics", {}).get("latency_p50_ms", "?")} '
-                      f'p99 {probe.get("plant_diagnostics", {}).get("latency_p99_ms", "?")} '
-                      f'ms') if field == 'p50' else ''))
-    else:
-        rows.append(benchlib.error_row('dds.realtime_latency_p99_ms', f'{label} p99',
-                                       realtime.get('error', '?')[:300], target='< 2 ms'))
-    if probe.get('missed_cycles') is not None:
-        rows.append(benchlib.row(
-            'dds.realtime_missed_cycles', f'DDS realtime {rate:g} Hz missed cycles', '',
-            max(probe['deficit'], 0),
-            note=(f'imu stamps at a probe: {probe["received"]} received of '
-                  f'{probe["expected"]} expected over {probe["span_s"]:.1f} s (first to last '
-                  f'stamp); {probe["missed_cycles"]} cycles missing by the gaps > 1.5 periods '
-                  f'(a late tick also counts), largest gap {probe["max_gap_ms"]:.1f} ms')))
-        rows.append(benchlib.row(
-            'dds.realtime_late_cycles', f'DDS realtime {rate:g} Hz gaps > 1.5 periods', '',
-            probe['gaps_over_1_5_periods']))
-    else:
-        rows.append(benchlib.error_row('dds.realtime_missed_cycles',
-                                       f'DDS realtime {rate:g} Hz missed cycles',
-                                       str(probe.get('error', 'no probe result'))[:300]))
+    for key, where in (('', 'plant + controller'), ('sim_', 'attitude_sim')):
+        lockstep, realtime = runs[key]
+        rows += _lockstep_rows(key, where, lockstep, sim_time, floor_rate, floor_cpu)
+        rows += _realtime_rows(key, where, realtime, duration, rate, floor)
     return {'rows': rows, 'details': details}
 
 

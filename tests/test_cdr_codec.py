@@ -1,0 +1,123 @@
+"""
+The control loop's direct CDR codec agrees with rclpy's serializer both ways.
+
+Encoders: rclpy deserializes our bytes into exactly the message rclpy would have built, and
+they are as long as rclpy's own (padding bytes are not compared: Fast CDR leaves them
+uninitialised). Decoders: they read exactly what rclpy serialized, in either byte order,
+and reject truncated or foreign bytes with CdrError.
+"""
+
+from __future__ import annotations
+
+import random
+import struct
+
+import pytest
+
+pytest.importorskip('rclpy')
+
+from quad_msgs_util.cdr_codec import (CdrError, decode_imu, decode_joint_state,  # noqa: E402
+                                      ImuEncoder, JointStateEncoder)
+from quad_msgs_util.conversions import imu_message, time_from_nanoseconds  # noqa: E402
+from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
+from sensor_msgs.msg import Imu, JointState  # noqa: E402
+
+FRAMES = ['', 'a', 'imu', 'base_link', 'abcdefg', 'abcdefgh', 'vehicle_7/base_link']
+
+
+def _random_imu_values(rng: random.Random) -> tuple:
+    stamp_ns = rng.randrange(0, 2**31 * 10**9)
+    orientation = tuple(rng.uniform(-1, 1) for _ in range(4))
+    rates = tuple(rng.uniform(-50, 50) for _ in range(3))
+    force = tuple(rng.uniform(-30, 30) for _ in range(3))
+    return stamp_ns, orientation, rates, force
+
+
+@pytest.mark.parametrize('frame_id', FRAMES)
+def test_imu_encoder_gives_what_rclpy_serializes(frame_id: str) -> None:
+    rng = random.Random(frame_id)
+    for variances in ((0.0, 0.0, 0.0), (1e-4, 2e-3, 0.05)):
+        stamp_ns, orientation, rates, force = _random_imu_values(rng)
+        expected = imu_message(time_from_nanoseconds(stamp_ns), frame_id, orientation, rates,
+                               force, variances)
+        ours = ImuEncoder(frame_id, variances).encode(stamp_ns, orientation, rates, force)
+        assert deserialize_message(ours, Imu) == expected
+        assert len(ours) == len(serialize_message(expected))
+
+
+@pytest.mark.parametrize('frame_id', FRAMES)
+def test_decode_imu_reads_rclpy_bytes(frame_id: str) -> None:
+    rng = random.Random(frame_id + 'decode')
+    stamp_ns, orientation, rates, force = _random_imu_values(rng)
+    message = imu_message(time_from_nanoseconds(stamp_ns), frame_id, orientation, rates, force)
+    reading = decode_imu(serialize_message(message))
+    assert reading.stamp_ns == stamp_ns
+    assert reading.orientation == orientation
+    assert reading.angular_velocity == rates
+    assert reading.linear_acceleration == force
+
+
+def test_decode_imu_reads_big_endian() -> None:
+    """Big-endian CDR (encapsulation 0000), built by hand for frame 'base_link'."""
+    values = [float(i) for i in range(37)]
+    data = struct.pack('>4siII10s2x37d', b'\x00\x00\x00\x00', 12, 345, 10, b'base_link\x00',
+                       *values)
+    reading = decode_imu(data)
+    assert reading.stamp_ns == 12 * 10**9 + 345
+    assert reading.orientation == tuple(values[0:4])
+    assert reading.angular_velocity == tuple(values[13:16])
+    assert reading.linear_acceleration == tuple(values[25:28])
+
+
+@pytest.mark.parametrize('names', [('rotor_1', 'rotor_2', 'rotor_3', 'rotor_4'), ('a',),
+                                   ('ab', 'c', 'defgh'), ('joint_with_a_long_name', 'x'), ()])
+def test_joint_state_encoder_gives_what_rclpy_serializes(names: tuple) -> None:
+    rng = random.Random(' '.join(names))
+    stamp_ns = rng.randrange(0, 2**31 * 10**9)
+    velocity = [rng.uniform(-1e3, 1e3) for _ in names]
+    effort = [rng.uniform(-12, 12) for _ in names]
+    expected = JointState(name=list(names), velocity=velocity, effort=effort)
+    expected.header.stamp = time_from_nanoseconds(stamp_ns)
+    ours = JointStateEncoder(names).encode(stamp_ns, velocity, effort)
+    assert deserialize_message(ours, JointState) == expected
+    # rclpy's buffer may end with up to 8 bytes of alignment slack; the message is ours
+    assert 0 <= len(serialize_message(expected)) - len(ours) <= 8
+    with pytest.raises(ValueError, match='must have'):
+        JointStateEncoder(names).encode(stamp_ns, velocity + [1.0], effort)
+
+
+def test_decode_joint_state_reads_every_field_of_rclpy_bytes() -> None:
+    rng = random.Random(3)
+    for _ in range(200):
+        count = rng.randrange(0, 6)
+        message = JointState(
+            name=[''.join(rng.choice('abc_1') for _ in range(rng.randrange(0, 12)))
+                  for _ in range(count)],
+            position=[rng.uniform(-9, 9) for _ in range(rng.randrange(0, 4))],
+            velocity=[rng.uniform(-9, 9) for _ in range(rng.randrange(0, 4))],
+            effort=[rng.uniform(-9, 9) for _ in range(rng.randrange(0, 6))])
+        message.header.frame_id = 'f' * rng.randrange(0, 9)
+        message.header.stamp = time_from_nanoseconds(rng.randrange(0, 10**15))
+        reading = decode_joint_state(serialize_message(message))
+        assert reading.stamp_ns == message.header.stamp.sec * 10**9 \
+            + message.header.stamp.nanosec
+        assert reading.name == list(message.name)
+        assert list(reading.position) == list(message.position)
+        assert list(reading.velocity) == list(message.velocity)
+        assert list(reading.effort) == list(message.effort)
+
+
+def test_truncated_and_foreign_bytes_raise_cdr_error() -> None:
+    imu = ImuEncoder('base_link').encode(1, (0.0, 0.0, 0.0, 1.0), (0.0,) * 3, (0.0,) * 3)
+    joints = JointStateEncoder(('rotor_1', 'rotor_2')).encode(1, [1.0, 2.0], [3.0, 4.0])
+    for data, decode in ((imu, decode_imu), (joints, decode_joint_state)):
+        decode(data)
+        for cut in range(len(data)):
+            with pytest.raises(CdrError):
+                decode(data[:cut])
+        with pytest.raises(CdrError, match='encapsulation'):
+            decode(b'\x00\x07\x00\x00' + data[4:])  # XCDR2: left to rclpy
+    huge = bytearray(joints)
+    huge[20:24] = struct.pack('<I', 10**6)  # the name count, after frame_id '' and padding
+    with pytest.raises(CdrError, match='more than'):
+        decode_joint_state(bytes(huge))
