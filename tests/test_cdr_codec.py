@@ -18,11 +18,29 @@ pytest.importorskip('rclpy')
 
 from quad_msgs_util.cdr_codec import (CdrError, decode_imu, decode_joint_state,  # noqa: E402
                                       ImuEncoder, JointStateEncoder)
-from quad_msgs_util.conversions import imu_message, time_from_nanoseconds  # noqa: E402
+from quad_msgs_util.conversions import time_from_nanoseconds  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 from sensor_msgs.msg import Imu, JointState  # noqa: E402
 
 FRAMES = ['', 'a', 'imu', 'base_link', 'abcdefg', 'abcdefgh', 'vehicle_7/base_link']
+
+
+def imu_message(stamp, frame_id, orientation, angular_velocity, linear_acceleration,
+                variances=(0.0, 0.0, 0.0)) -> Imu:
+    """Build the Imu as an rclpy message, field by field: what the encoder must match."""
+    message = Imu()
+    message.header.stamp = stamp
+    message.header.frame_id = frame_id
+    o = message.orientation
+    o.x, o.y, o.z, o.w = orientation
+    w = message.angular_velocity
+    w.x, w.y, w.z = angular_velocity
+    a = message.linear_acceleration
+    a.x, a.y, a.z = linear_acceleration
+    for field, variance in zip(('orientation_covariance', 'angular_velocity_covariance',
+                                'linear_acceleration_covariance'), variances):
+        setattr(message, field, [variance, 0.0, 0.0, 0.0, variance, 0.0, 0.0, 0.0, variance])
+    return message
 
 
 def _random_imu_values(rng: random.Random) -> tuple:

@@ -431,21 +431,21 @@ class ControllerNode(Node):
 
     def _publish_monitoring(self, stamp_ns: int, angles: tuple, output) -> None:  # noqa: ANN001
         """Publish reference, effort, V and dV/dt, each only while someone subscribes (lazy)."""
-        wanted = [publisher for publisher in self.monitoring_pubs
-                  if publisher.get_subscription_count()]
+        wanted = {publisher for publisher in self.monitoring_pubs
+                  if publisher.get_subscription_count()}
         if not wanted:
             return
         stamp = time_from_nanoseconds(stamp_ns)
-        messages = {
-            self.reference_pub: lambda: vector3_stamped(stamp, self.frame_id, angles),
-            self.effort_pub: lambda: wrench_stamped(stamp, self.frame_id, output.thrust,
-                                                    output.torque),
-            self.lyapunov_pub: lambda: vector3_stamped(stamp, self.frame_id, output.lyapunov),
-            self.lyapunov_rate_pub: lambda: vector3_stamped(stamp, self.frame_id,
-                                                            output.lyapunov_rate),
-        }
-        for publisher in wanted:
-            publisher.publish(messages[publisher]())
+        if self.reference_pub in wanted:
+            self.reference_pub.publish(vector3_stamped(stamp, self.frame_id, angles))
+        if self.effort_pub in wanted:
+            self.effort_pub.publish(wrench_stamped(stamp, self.frame_id, output.thrust,
+                                                   output.torque))
+        if self.lyapunov_pub in wanted:
+            self.lyapunov_pub.publish(vector3_stamped(stamp, self.frame_id, output.lyapunov))
+        if self.lyapunov_rate_pub in wanted:
+            self.lyapunov_rate_pub.publish(vector3_stamped(stamp, self.frame_id,
+                                                           output.lyapunov_rate))
 
     # -- health -----------------------------------------------------------------------
     @stops_quietly

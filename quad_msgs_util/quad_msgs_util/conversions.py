@@ -11,7 +11,6 @@ from typing import Sequence
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
-from sensor_msgs.msg import Imu
 
 NANOSECONDS = 1_000_000_000
 
@@ -35,30 +34,6 @@ def stamp_nanoseconds(stamp: Time) -> int:
 def stamp_seconds(stamp: Time) -> float:
     """Seconds of a stamp as a float."""
     return stamp.sec + stamp.nanosec * 1e-9
-
-
-def imu_message(stamp: Time, frame_id: str, orientation: Sequence[float],
-                angular_velocity: Sequence[float], specific_force: Sequence[float],
-                variances: Sequence[float] = (0.0, 0.0, 0.0)) -> Imu:
-    """
-    sensor_msgs/Imu with diagonal covariances (REP-145) from per-quantity variances.
-
-    ``variances`` = (orientation [rad^2], angular velocity [(rad/s)^2], linear
-    acceleration [(m/s^2)^2]); zero means the simulator knows the value exactly.
-    """
-    message = Imu()
-    message.header.stamp = stamp
-    message.header.frame_id = frame_id
-    o = message.orientation
-    o.x, o.y, o.z, o.w = (float(v) for v in orientation)
-    w = message.angular_velocity
-    w.x, w.y, w.z = (float(v) for v in angular_velocity)
-    a = message.linear_acceleration
-    a.x, a.y, a.z = (float(v) for v in specific_force)
-    for field, variance in zip(('orientation_covariance', 'angular_velocity_covariance',
-                                'linear_acceleration_covariance'), variances):
-        setattr(message, field, [variance, 0.0, 0.0, 0.0, variance, 0.0, 0.0, 0.0, variance])
-    return message
 
 
 def vector3_stamped(stamp: Time, frame_id: str, values: Sequence[float]) -> Vector3Stamped:
