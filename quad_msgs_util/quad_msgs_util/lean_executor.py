@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import inspect
 import time
-from typing import Any, Callable, Optional, Sequence
+from typing import Any, Callable, Iterator, Optional, Sequence
 
 from rclpy.event_handler import EventHandler
 from rclpy.exceptions import InvalidHandle
@@ -70,6 +70,13 @@ class _WaitSet:
         self.by_client = {c.handle.pointer: c for c in self.clients}
         self.by_service = {s.handle.pointer: s for s in self.services}
         self.by_guard = {g.handle.pointer: g for g in self.guards}
+
+    def ready(self, kind: str, table: dict) -> Iterator[Any]:
+        """Yield the entities of one kind that the last wait found ready, from their table."""
+        for pointer in self.handle.get_ready_entities(kind):
+            entity = table.get(pointer)
+            if entity is not None:
+                yield entity
 
     def wait(self, timeout_ns: int) -> None:
         """Put every entity back (rcl_wait drops the ones not ready) and wait."""
@@ -180,15 +187,11 @@ class LeanExecutor(Executor):
     def _dispatch(self, wait_set: _WaitSet) -> None:
         """Run the callback of every entity the last wait found ready."""
         handle = wait_set.handle
-        for pointer in handle.get_ready_entities('timer'):
-            timer = wait_set.by_timer.get(pointer)
-            if timer is not None and timer.handle.is_timer_ready():
+        for timer in wait_set.ready('timer', wait_set.by_timer):
+            if timer.handle.is_timer_ready():
                 timer.handle.call_timer()
                 self._call(timer.callback)
-        for pointer in handle.get_ready_entities('subscription'):
-            subscription = wait_set.by_subscription.get(pointer)
-            if subscription is None:
-                continue
+        for subscription in wait_set.ready('subscription', wait_set.by_subscription):
             taken = subscription.handle.take_message(subscription.msg_type, subscription.raw)
             if taken is None:
                 continue
@@ -197,20 +200,14 @@ class LeanExecutor(Executor):
                 self._call(subscription.callback, taken[0])
             else:
                 self._call(subscription.callback, *taken)
-        for pointer in handle.get_ready_entities('service'):
-            service = wait_set.by_service.get(pointer)
-            if service is None:
-                continue
+        for service in wait_set.ready('service', wait_set.by_service):
             request, header = service.handle.service_take_request(service.srv_type.Request)
             if header is None:
                 continue
             response = self._call(service.callback, request, service.srv_type.Response())
             if response is not None:
                 service.send_response(response, header)
-        for pointer in handle.get_ready_entities('client'):
-            client = wait_set.by_client.get(pointer)
-            if client is None:
-                continue
+        for client in wait_set.ready('client', wait_set.by_client):
             header, response = client.handle.take_response(client.srv_type.Response)
             if header is None:
                 continue
@@ -220,9 +217,8 @@ class LeanExecutor(Executor):
                 continue
             future._set_executor(self)  # noqa: SLF001
             future.set_result(response)
-        for pointer in handle.get_ready_entities('guard_condition'):
-            guard = wait_set.by_guard.get(pointer)
-            if guard is not None and guard.callback is not None:
+        for guard in wait_set.ready('guard_condition', wait_set.by_guard):
+            if guard.callback is not None:
                 self._call(guard.callback)
         for waitable in wait_set.waitables:
             if waitable.is_ready(handle):
