@@ -1,10 +1,9 @@
 """
 Helpers of the node integration tests: installed executables as processes, and a probe node.
 
-- :class:`RosProcess` starts an executable in its own process group (its own session), reads
-  its stdout and stderr on threads (so a chatty node never blocks on a full pipe), lets a test
-  wait for a line, signal it, and always ends it: SIGINT, then SIGTERM, then SIGKILL of the
-  whole group.
+- :class:`RosProcess` is a :class:`child_process.ChildProcess` (own session, output read on
+  threads, always ended: SIGINT, SIGTERM, then SIGKILL of the group) whose waits fail the test
+  when they time out.
 - :class:`Launcher` (the ``launcher`` fixture) starts processes for one test and stops every one
   of them when the test ends, passed or failed.
 - :class:`Probe` (the ``probe`` fixture) is an rclpy node in the test process, in its own
@@ -14,17 +13,13 @@ Helpers of the node integration tests: installed executables as processes, and a
 
 from __future__ import annotations
 
-import os
 import re
-import signal
-import subprocess
-import threading
 import time
 from typing import Any, Callable, Optional, Pattern, Sequence, Union
 
+from child_process import ChildProcess
 import pytest
 
-STOP_TIMEOUT = 10.0
 CHECK_PERIOD = 0.02  # s between evaluations of a spin_until condition
 
 
@@ -47,60 +42,8 @@ def sensor_data_qos() -> Any:
     return qos_profile_sensor_data
 
 
-class RosProcess:
-    """One executable started as a user would, with its output captured line by line."""
-
-    def __init__(self, name: str, argv: Sequence[str], env: dict[str, str]) -> None:
-        assert env.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'LOCALHOST', 'not isolated'
-        assert env.get('ROS_DOMAIN_ID'), 'no ROS_DOMAIN_ID'
-        self.name = name
-        self.argv = list(argv)
-        self.lines: list[tuple[str, str]] = []  # (stream, line) in arrival order
-        self._cond = threading.Condition()
-        self.proc = subprocess.Popen(
-            self.argv, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE, text=True, bufsize=1, start_new_session=True)
-        self._threads = [threading.Thread(target=self._read, args=(stream, label), daemon=True)
-                         for stream, label in ((self.proc.stdout, 'out'),
-                                               (self.proc.stderr, 'err'))]
-        for thread in self._threads:
-            thread.start()
-
-    def _read(self, stream: Any, label: str) -> None:
-        for line in stream:
-            with self._cond:
-                self.lines.append((label, line.rstrip('\n')))
-                self._cond.notify_all()
-        with self._cond:
-            self._cond.notify_all()
-
-    # -- output ---------------------------------------------------------------------------
-    def text(self, stream: Optional[str] = None) -> str:
-        """Everything read so far (one stream, or both interleaved)."""
-        with self._cond:
-            return '\n'.join(line for label, line in self.lines
-                             if stream is None or label == stream)
-
-    @property
-    def stdout(self) -> str:
-        """Return the standard output read so far."""
-        return self.text('out')
-
-    @property
-    def stderr(self) -> str:
-        """Return the standard error read so far."""
-        return self.text('err')
-
-    def describe(self) -> str:
-        """Name, command line, exit code and output, for assertion messages."""
-        return (f'--- {self.name}: {" ".join(self.argv)} (exit {self.proc.poll()})\n'
-                f'{self.text()}')
-
-    def find(self, pattern: Union[str, Pattern[str]]) -> list[str]:
-        """Output lines matching the regular expression ``pattern``."""
-        regex = re.compile(pattern) if isinstance(pattern, str) else pattern
-        with self._cond:
-            return [line for _, line in self.lines if regex.search(line)]
+class RosProcess(ChildProcess):
+    """One executable started as a user would; waits that time out fail the test."""
 
     def wait_for_line(self, pattern: Union[str, Pattern[str]], timeout: float,
                       start: int = 0, spin: Optional[Callable[[], None]] = None,
@@ -113,85 +56,22 @@ class RosProcess:
         exits first.
         """
         regex = re.compile(pattern) if isinstance(pattern, str) else pattern
-        deadline = time.monotonic() + timeout
-        index = start
-        while True:
-            with self._cond:
-                while index < len(self.lines):
-                    line = self.lines[index][1]
-                    index += 1
-                    if regex.search(line):
-                        return line
-                exited = self.proc.poll() is not None and not any(
-                    t.is_alive() for t in self._threads)
-                if not exited and spin is None:
-                    self._cond.wait(timeout=min(0.1, max(0.0, deadline - time.monotonic())))
-            if exited and index >= len(self.lines):
-                pytest.fail(f'{self.name} exited before printing /{regex.pattern}/\n'
-                            f'{self.describe()}')
-            if time.monotonic() > deadline:
-                pytest.fail(f'{self.name}: no line /{regex.pattern}/ within {timeout:g} s\n'
-                            f'{hint}{chr(10) if hint else ""}{self.describe()}')
-            if spin is not None:
-                spin()
-
-    def mark(self) -> int:
-        """Index of the next line to be read (for ``wait_for_line(start=...)``)."""
-        with self._cond:
-            return len(self.lines)
-
-    # -- life cycle -----------------------------------------------------------------------
-    def running(self) -> bool:
-        """Return True while the process has not exited."""
-        return self.proc.poll() is None
-
-    def send_signal(self, sig: int) -> None:
-        """Send ``sig`` to the process itself (as Ctrl-C or `kill` would)."""
-        if self.running():
-            self.proc.send_signal(sig)
+        line = self.first_line(regex, timeout, start, spin)
+        if line is not None:
+            return line
+        if not self.running():
+            pytest.fail(f'{self.name} exited before printing /{regex.pattern}/\n'
+                        f'{self.describe()}')
+        pytest.fail(f'{self.name}: no line /{regex.pattern}/ within {timeout:g} s\n'
+                    f'{hint}{chr(10) if hint else ""}{self.describe()}')
 
     def wait(self, timeout: float) -> int:
         """Wait for the exit (fails the test on timeout, after killing the group)."""
-        try:
-            code = self.proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
+        code = self.wait_exit(timeout)
+        if code is None:
             self.kill()
             pytest.fail(f'{self.name} did not exit within {timeout:g} s\n{self.describe()}')
-        self._join()
         return code
-
-    def _join(self) -> None:
-        for thread in self._threads:
-            thread.join(timeout=5.0)
-
-    def kill(self) -> None:
-        """SIGKILL the whole process group (the process and anything it started)."""
-        try:
-            os.killpg(self.proc.pid, signal.SIGKILL)
-        except (ProcessLookupError, PermissionError):
-            pass
-        try:
-            self.proc.wait(timeout=5.0)
-        except subprocess.TimeoutExpired:  # pragma: no cover - a zombie we cannot reap
-            pass
-        self._join()
-
-    def stop(self, timeout: float = STOP_TIMEOUT) -> Optional[int]:
-        """End the process: SIGINT, then SIGTERM, then SIGKILL of its group. Return its code."""
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            if not self.running():
-                break
-            self.proc.send_signal(sig)
-            try:
-                self.proc.wait(timeout=timeout / 2)
-            except subprocess.TimeoutExpired:
-                continue
-        # Anything left in the group (the process itself or a child) is killed.
-        self.kill()
-        for stream in (self.proc.stdout, self.proc.stderr):
-            if stream is not None:
-                stream.close()
-        return self.proc.returncode
 
 
 class Launcher:

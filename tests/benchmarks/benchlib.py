@@ -22,16 +22,16 @@ import os
 from pathlib import Path
 import platform
 import re
-import signal
 import statistics
-import subprocess
 import sys
-import threading
-import time
 from typing import Any, Callable, Optional, Sequence
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = ('quad_plant', 'quad_control', 'quad_msgs_util')
+if str(REPO_ROOT / 'tests') not in sys.path:  # child_process.py, shared with the tests
+    sys.path.append(str(REPO_ROOT / 'tests'))
+
+from child_process import ChildProcess  # noqa: E402
 
 
 def use_source_tree() -> None:
@@ -231,123 +231,19 @@ def install_exe(package: str, name: str) -> str:
     return str(REPO_ROOT / 'install' / package / 'lib' / package / name)
 
 
-class Process:
-    """A child in its own session; stdout and stderr read on threads, lines time-stamped."""
+class Process(ChildProcess):
+    """A child in its own session (tests/child_process.py), its CPU time sampled."""
 
     def __init__(self, name: str, argv: Sequence[str], env: dict[str, str]) -> None:
-        assert env.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'LOCALHOST'
-        assert env.get('ROS_DOMAIN_ID')
-        self.name = name
-        self.argv = list(argv)
-        self.lines: list[tuple[float, str, str]] = []  # (monotonic arrival, stream, line)
-        self._cond = threading.Condition()
-        self.started = time.monotonic()
-        self.proc = subprocess.Popen(self.argv, env=env, stdin=subprocess.DEVNULL,
-                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                     bufsize=1, start_new_session=True)
-        self._threads = [threading.Thread(target=self._read, args=(s, label), daemon=True)
-                         for s, label in ((self.proc.stdout, 'out'), (self.proc.stderr, 'err'))]
-        for thread in self._threads:
-            thread.start()
-        self.cpu_samples: list[tuple[float, float]] = []  # (wall time.time(), CPU s)
-        self._sampler = threading.Thread(target=self._sample_cpu, daemon=True)
-        self._sampler.start()
-
-    def _sample_cpu(self) -> None:
-        """Sample the process's user + system CPU time (/proc/<pid>/stat) every 50 ms."""
-        path = f'/proc/{self.proc.pid}/stat'
-        tick = os.sysconf('SC_CLK_TCK')
-        while self.proc.poll() is None:
-            try:
-                with open(path, encoding='ascii') as stream:
-                    fields = stream.read().rsplit(')', 1)[1].split()
-                self.cpu_samples.append((time.time(), (int(fields[11]) + int(fields[12]))
-                                         / tick))
-            except (OSError, IndexError, ValueError):
-                break
-            time.sleep(0.05)
-
-    def cpu_between(self, t0: float, t1: float) -> Optional[float]:
-        """CPU seconds the process used between wall times t0 and t1 (from the samples)."""
-        samples = list(self.cpu_samples)
-
-        def at(t: float) -> Optional[float]:
-            for (ta, ca), (tb, cb) in zip(samples, samples[1:]):
-                if ta <= t <= tb:
-                    return ca + (cb - ca) * (t - ta) / (tb - ta) if tb > ta else ca
-            return None
-
-        a, b = at(t0), at(t1)
-        return None if a is None or b is None else b - a
-
-    def _read(self, stream: Any, label: str) -> None:
-        for line in stream:
-            with self._cond:
-                self.lines.append((time.monotonic(), label, line.rstrip('\n')))
-                self._cond.notify_all()
-
-    def text(self) -> str:
-        """Everything read so far."""
-        with self._cond:
-            return '\n'.join(line for _, _, line in self.lines)
-
-    def find(self, pattern: str) -> list[str]:
-        """Lines matching ``pattern``."""
-        regex = re.compile(pattern)
-        with self._cond:
-            return [line for _, _, line in self.lines if regex.search(line)]
+        super().__init__(name, argv, env, sample_cpu=True)
 
     def wait_for_line(self, pattern: str, timeout: float) -> Optional[str]:
         """Return the first line matching ``pattern``; None on timeout or when it ended."""
-        regex = re.compile(pattern)
-        deadline = time.monotonic() + timeout
-        index = 0
-        with self._cond:
-            while True:
-                while index < len(self.lines):
-                    line = self.lines[index][2]
-                    index += 1
-                    if regex.search(line):
-                        return line
-                readers_alive = any(t.is_alive() for t in self._threads)
-                if self.proc.poll() is not None and not readers_alive:
-                    return None
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    return None
-                self._cond.wait(timeout=min(0.1, left))
+        return self.first_line(pattern, timeout)
 
     def wait(self, timeout: float) -> Optional[int]:
         """Exit code, or None when it is still running after ``timeout``."""
-        try:
-            code = self.proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            return None
-        for thread in self._threads:
-            thread.join(timeout=5.0)
-        return code
-
-    def stop(self, timeout: float = 10.0) -> Optional[int]:
-        """SIGINT, then SIGTERM, then SIGKILL of its process group; return the exit code."""
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            if self.proc.poll() is not None:
-                break
-            self.proc.send_signal(sig)
-            try:
-                self.proc.wait(timeout=timeout / 2)
-            except subprocess.TimeoutExpired:
-                continue
-        try:
-            os.killpg(self.proc.pid, signal.SIGKILL)
-        except (ProcessLookupError, PermissionError):
-            pass
-        try:
-            self.proc.wait(timeout=5.0)
-        except subprocess.TimeoutExpired:  # pragma: no cover - a zombie we cannot reap
-            pass
-        for thread in self._threads:
-            thread.join(timeout=5.0)
-        return self.proc.returncode
+        return self.wait_exit(timeout)
 
 
 def log_records(text: str) -> list[tuple[float, str, str]]:
