@@ -810,6 +810,12 @@ def test_bytes_that_are_no_message_are_rejected_as_malformed(ros_domain_id: int)
             controller._on_imu_raw(good_state)
             plant._on_command_raw(good_cmd)
             assert controller.updates == 1
+            # A stamp whose nanosec field carries it past int32 seconds (found by the soak's
+            # 2000-example run): the command could not echo it; rejected, nothing raised.
+            overflow = ImuSource().state()
+            overflow.header.stamp.sec, overflow.header.stamp.nanosec = 2**31 - 2, 2 * 10**9
+            controller._on_imu_raw(serialize_message(overflow))
+            assert controller.rejected_kinds['imu_stamp'] == 1 and controller.updates == 1
             # Not classic CDR (an XCDR2 header): left to rclpy's deserializer, which reads it.
             controller._on_imu_raw(b'\x00\x07\x00\x00' + good_state[4:])
             assert controller.updates == 2

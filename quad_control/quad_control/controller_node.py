@@ -17,8 +17,9 @@ Reliability (each behaviour is injected by a test, tests/test_reliability_*.py):
   (throttled per kind):
 
   - imu: NaN/Inf orientation or rates (``non_finite``), a quaternion whose norm is not within
-    1 +- 0.1 (``quaternion``), a body rate above 1000 rad/s (``rates``), bytes that are no
-    Imu (``malformed``), or a law output that is not finite (``output``: the command is
+    1 +- 0.1 (``quaternion``), a body rate above 1000 rad/s (``rates``), a stamp whose
+    nanoseconds carry it past the int32 seconds of builtin_interfaces/Time (``stamp``), bytes
+    that are no Imu (``malformed``), or a law output that is not finite (``output``: the command is
     dropped, the last good one stays at the plant);
   - attitude_setpoint: NaN/Inf (``non_finite``: rejected). Roll or pitch beyond ``max_tilt``
     are *clamped* to +-max_tilt and yaw beyond +-pi is wrapped into [-pi, pi) (accepted;
@@ -68,13 +69,15 @@ from trajectory_msgs.msg import JointTrajectory
 AXES = ('roll', 'pitch', 'yaw')
 #: Kinds of rejected input per subscription, each counted as ``rejected_<input>_<kind>``.
 INPUT_ERRORS = {
-    'imu': ('non_finite', 'quaternion', 'rates', 'output', 'malformed'),
+    'imu': ('non_finite', 'quaternion', 'rates', 'stamp', 'output', 'malformed'),
     'setpoint': ('non_finite',),
     'trajectory': ('empty', 'joint_names', 'lengths', 'times', 'non_finite', 'tilt',
                    'limits', 'invalid'),
 }
 QUATERNION_NORM_TOLERANCE = 0.1
 MAX_BODY_RATE = 1000.0  # rad/s; beyond that an IMU reading is garbage
+STAMP_MIN_NS = -2**31 * 1_000_000_000  # builtin_interfaces/Time: int32 sec, nanosec < 1e9
+STAMP_MAX_NS = (2**31 - 1) * 1_000_000_000 + 999_999_999
 MAX_YAW = 1000.0  # rad; trajectory yaw bound (multi-turn allowed), keeps splines finite
 MAX_REFERENCE_RATE = 1000.0  # rad/s; trajectory rate bound
 LOG_THROTTLE = 2.0  # s between two log lines about the same kind of bad input
@@ -346,6 +349,11 @@ class ControllerNode(Node):
     @staticmethod
     def _state(stamp_ns: int, quaternion: tuple, rates: tuple):  # noqa: ANN205 - AttitudeState
         """Validate an IMU reading and return the attitude state (raises InputError)."""
+        if not STAMP_MIN_NS <= stamp_ns <= STAMP_MAX_NS:
+            # sec is an int32; a nanosec field beyond 1e9 can carry a stamp past its end,
+            # and the command must echo the stamp as builtin_interfaces/Time.
+            raise InputError('stamp', f'stamp {stamp_ns} ns: beyond builtin_interfaces/Time '
+                             f'(int32 seconds)')
         if not _all_finite(quaternion + rates):
             raise InputError('non_finite', f'non-finite orientation or rates '
                              f'{quaternion + rates}')

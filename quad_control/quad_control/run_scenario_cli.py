@@ -6,6 +6,8 @@ Examples::
     run_scenario scenarios/paper_roll_step_lyapunov.yaml        # over DDS, lockstep
     run_scenario --paper --out out                               # the paper's scenarios
     run_scenario --all --in-process                              # no DDS, same physics
+    run_scenario --paper --composed --out out                    # plant + controller in one
+                                                                 # attitude_sim process
 
 Each scenario writes ``<out>/<name>/`` (bag/, logs/, figures, report.md, metrics.json);
 several scenarios also write ``<out>/report.md`` with the reproduction table.
@@ -53,6 +55,8 @@ def parse_arguments(argv: Sequence[str]) -> argparse.Namespace:
                         help='run plant and controller in this process (no DDS)')
     parser.add_argument('--realtime', action='store_true',
                         help='over DDS in real time instead of the scenario time mode')
+    parser.add_argument('--composed', action='store_true',
+                        help='plant and controller in one attitude_sim process (faster)')
     args = parser.parse_args(argv)
     if not (args.scenarios or args.paper or args.all):
         parser.error('give scenario files, --paper or --all')
@@ -130,12 +134,15 @@ def analyse(scenario: Scenario, bag_path: str, outdir: str) -> dict[str, Any]:
 
 
 def run_one(scenario: Scenario, out_root: str, in_process: bool,
-            realtime: bool) -> dict[str, Any]:
+            realtime: bool, composed: bool = False) -> dict[str, Any]:
     """Run, record and analyse one scenario; return its analysis results."""
     outdir = os.path.join(out_root, scenario.name)
     prepare_outdir(outdir)
     bag_path = os.path.join(outdir, 'bag')
     how = 'in-process' if in_process else ('realtime' if realtime else scenario.time_mode)
+    if composed and not in_process:
+        how += ', attitude_sim'
+
     sys.stderr.write(f'{scenario.name}: {scenario.description} [{how}, '
                      f'{scenario.duration:g} s]\n')
     started = time.monotonic()
@@ -143,7 +150,7 @@ def run_one(scenario: Scenario, out_root: str, in_process: bool,
         run_in_process(scenario, bag_path)
     else:
         ScenarioRun(scenario, outdir, lockstep=False if realtime else None,
-                    progress=progress_bar).run()
+                    progress=progress_bar, composed=composed).run()
     wall = time.monotonic() - started
     sys.stderr.write(f'\n  done in {wall:.1f} s wall; analysing {bag_path}\n')
     results = analyse(scenario, bag_path, outdir)
@@ -253,7 +260,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         done: dict[str, tuple[Scenario, dict[str, Any]]] = {}
         for scenario in scenarios:
             done[scenario.name] = (scenario, run_one(scenario, args.out, args.in_process,
-                                                     args.realtime))
+                                                     args.realtime, args.composed))
             print(f'{scenario.name}: {done[scenario.name][1]["report"]}')
         if len(done) > 1 or args.paper:
             command = 'run_scenario ' + ' '.join(raw)

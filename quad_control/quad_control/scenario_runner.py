@@ -78,8 +78,12 @@ def ros_environment() -> dict[str, str]:
     return env
 
 
-def _parameter_args(parameters: dict[str, object]) -> list[str]:
-    """``--ros-args -p name:=value ...`` with values written so their type is unambiguous."""
+def _parameter_args(parameters: dict[str, object], prefix: str = '') -> list[str]:
+    """
+    ``--ros-args -p name:=value ...`` with values written so their type is unambiguous.
+
+    ``prefix`` (``plant:``) gives each to one node of a composed process.
+    """
     args = ['--ros-args']
     for name, value in parameters.items():
         if isinstance(value, bool):
@@ -90,7 +94,7 @@ def _parameter_args(parameters: dict[str, object]) -> list[str]:
             text = '[' + ', '.join(repr(float(v)) for v in value) + ']'
         else:
             text = str(value)
-        args += ['-p', f'{name}:={text}']
+        args += ['-p', f'{prefix}{name}:={text}']
     return args
 
 
@@ -124,11 +128,20 @@ def controller_parameters(scenario: Scenario, lockstep: bool) -> dict[str, objec
 
 
 class ScenarioRun:
-    """One run of a scenario over DDS into ``outdir`` (bag/ and logs/)."""
+    """
+    One run of a scenario over DDS into ``outdir`` (bag/ and logs/).
+
+    The recorder, the controller and the plant are three processes; with ``composed`` the
+    controller and the plant are one ``attitude_sim`` process (the recorder still records
+    them over DDS). Its plant then waits for a third imu subscriber, a gate the runner opens
+    once the controller has taken the reference.
+    """
 
     def __init__(self, scenario: Scenario, outdir: str, lockstep: Optional[bool] = None,
-                 progress: Optional[Callable[[float, float], None]] = None) -> None:
+                 progress: Optional[Callable[[float, float], None]] = None,
+                 composed: bool = False) -> None:
         self.scenario = scenario
+        self.composed = composed
         self.outdir = outdir
         self.lockstep = scenario.time_mode == 'lockstep' if lockstep is None else lockstep
         self.progress = progress
@@ -174,20 +187,38 @@ class ScenarioRun:
                                             self.bag_path, *RECORDED_TOPICS]
                                + (['--use-sim-time'] if self.lockstep else []))
         self._wait_for_text(recorder, 'recording to', 30.0)
-        controller = self._start('controller', [executable('quad_control', 'controller_node')]
-                                 + _parameter_args(controller_parameters(scenario,
-                                                                         self.lockstep)))
-        self._wait_for_text(controller, 'controller ', 30.0)
-        self._send_reference(controller)
-        plant = self._start('plant', [executable('quad_plant', 'plant_node')]
-                            + _parameter_args(plant_parameters(scenario, self.lockstep)))
-        self._watch(plant)
+        controller_args = controller_parameters(scenario, self.lockstep)
+        plant_args = plant_parameters(scenario, self.lockstep)
+        if self.composed:
+            plant_args['min_subscribers'] = 3  # controller, recorder, the runner's gate
+            sim = self._start('attitude_sim', [executable('quad_control', 'attitude_sim')]
+                              + _parameter_args(controller_args, 'controller:')
+                              + _parameter_args(plant_args, 'plant:')[1:])
+            self._wait_for_text(sim, 'controller ', 30.0)
+            self._send_reference(sim, gate=sim)
+            self._watch(sim)
+        else:
+            controller = self._start('controller',
+                                     [executable('quad_control', 'controller_node')]
+                                     + _parameter_args(controller_args))
+            self._wait_for_text(controller, 'controller ', 30.0)
+            self._send_reference(controller)
+            plant = self._start('plant', [executable('quad_plant', 'plant_node')]
+                                + _parameter_args(plant_args))
+            self._watch(plant)
         time.sleep(0.5)  # let the last messages reach the recorder
 
-    def _send_reference(self, controller: ManagedProcess) -> None:
-        """Publish the setpoint and/or trajectory and wait until the controller took it."""
+    def _send_reference(self, controller: ManagedProcess,
+                        gate: Optional[ManagedProcess] = None) -> None:
+        """
+        Publish the setpoint and/or trajectory and wait until the controller took it.
+
+        With ``gate`` (the composed process), then subscribe to imu until its plant has
+        started stepping: that subscriber is the last one the plant waits for.
+        """
         import rclpy
         from geometry_msgs.msg import Vector3Stamped
+        from sensor_msgs.msg import Imu
         from trajectory_msgs.msg import JointTrajectory
 
         from quad_msgs_util import topics
@@ -215,6 +246,10 @@ class ScenarioRun:
                 if not publish_when_matched(node, publisher, message, 30.0, subscribers=2):
                     raise RunnerError('no controller and recorder on attitude_trajectory')
                 self._wait_for_text(controller, 'trajectory accepted', 10.0)
+            if gate is not None:
+                node.create_subscription(Imu, topics.IMU, lambda data: None,
+                                         topics.input_qos(), raw=True)
+                self._wait_for_text(gate, 'first motor command', 30.0)
             node.destroy_node()
         finally:
             rclpy.try_shutdown(context=context)
