@@ -23,15 +23,14 @@ from quad_plant.plant_node import make_plant, PlantNode
 from rclpy.node import Node
 
 
-def _summary(node: Node) -> None:
-    """Log the plant's shutdown line (latency, commands), as plant_node does."""
-    if isinstance(node, PlantNode):
-        node.get_logger().info(node.summary())
+def _summary(node: Node) -> str:
+    """Return the plant's shutdown line (latency, commands), as plant_node logs it."""
+    return node.summary() if isinstance(node, PlantNode) else ''
 
 
 def main(args: Optional[list] = None) -> int:
     """Entry point of ``ros2 run quad_control attitude_sim``."""
-    return run_nodes([make_controller, make_plant], args, on_shutdown=_summary)
+    return run_nodes([make_controller, make_plant], args, farewell=_summary)
 
 
 if __name__ == '__main__':

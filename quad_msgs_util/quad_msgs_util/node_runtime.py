@@ -116,15 +116,20 @@ def parameter_error_line(error: Exception) -> str:
 
 
 def run_node(factory: Callable[[], Node], args: Optional[Sequence[str]] = None,
-             on_shutdown: Optional[Callable[[Node], None]] = None) -> int:
+             farewell: Optional[Callable[[Node], str]] = None) -> int:
     """Create the node, spin it until a signal, close it cleanly; return the exit code."""
-    return run_nodes([factory], args, on_shutdown)
+    return run_nodes([factory], args, farewell)
 
 
 def run_nodes(factories: Sequence[Callable[[], Node]], args: Optional[Sequence[str]] = None,
-              on_shutdown: Optional[Callable[[Node], None]] = None) -> int:
+              farewell: Optional[Callable[[Node], str]] = None) -> int:
     """
     Create the nodes, spin them in one executor until a signal, close them; return the code.
+
+    ``farewell(node)`` gives a last line (a summary) for each node; it is logged under the
+    node's logger name once the node is destroyed, so that it goes to the console and the
+    log file but not to /rosout, whose publisher the signal has already invalidated (rcl
+    printed "Failed to publish log message to rosout" for it before).
 
     Several nodes in one process is ROS 2's manual composition: each stays a node of its own
     (name, parameters, topics), and the messages between them never wake another process.
@@ -176,8 +181,10 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Optional[Sequence[s
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
         for node in nodes:
-            if on_shutdown is not None:
-                on_shutdown(node)
+            line = farewell(node) if farewell is not None else ''
+            logger_name = node.get_logger().name
             node.destroy_node()
+            if line:
+                rclpy.logging.get_logger(logger_name).info(line)
         rclpy.try_shutdown()
     return code

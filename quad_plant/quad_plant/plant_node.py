@@ -541,8 +541,7 @@ def make_plant(**node_options) -> PlantNode:
 
 def main(args: Optional[list] = None) -> int:
     """Entry point of ``ros2 run quad_plant plant_node``."""
-    return run_node(make_plant, args, on_shutdown=lambda node: node.get_logger().info(
-        node.summary()))
+    return run_node(make_plant, args, farewell=PlantNode.summary)
 
 
 if __name__ == '__main__':
