@@ -9,8 +9,10 @@ command latency p99 under 2 ms, which two processes do not reach (README, benchm
 
 Parameters are given as for the separate nodes; a parameter meant for one node only takes
 its name as prefix, as ROS 2 arguments allow: ``--ros-args -p plant:time_mode:=lockstep
--p controller:use_sim_time:=true``. A parameter without prefix goes to both nodes
-(``-p vehicle_file:=...``).
+-p controller:use_sim_time:=true``. rcl matches that prefix only for a node outside any
+namespace; inside one, put the overrides in a parameters file keyed ``/**/plant`` and
+``/**/controller`` (the launch file does this for ``composed:=true``). A parameter without
+prefix goes to both nodes (``-p vehicle_file:=...``).
 """
 
 from __future__ import annotations
