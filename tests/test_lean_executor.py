@@ -153,6 +153,43 @@ def test_entities_made_and_destroyed_while_spinning_are_served(ros_env):
         assert ticks == [1]
 
 
+def test_a_callback_destroying_other_ready_entities_skips_them(ros_env):
+    """
+    Timers and subscriptions found ready in one wait, then destroyed by an earlier callback.
+
+    Each take holds the entity's handle, as rclpy's executor does; without that, the take
+    from the destroyed handle raised rcl's "timer argument is null" RCLError out of spin_once.
+    """
+    with executor_with_node(ros_env) as (executor, node):
+        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        calls: list[str] = []
+        entities: dict[str, Any] = {}
+
+        def destroy_the_others(name: str) -> None:
+            calls.append(name)
+            for other, entity in list(entities.items()):
+                if other != name:
+                    destroy = node.destroy_timer if other.startswith('timer') \
+                        else node.destroy_subscription
+                    destroy(entity)
+                    del entities[other]
+
+        publisher = node.create_publisher(Int32, 'doomed', qos)
+        for name in ('sub_a', 'sub_b'):
+            entities[name] = node.create_subscription(
+                Int32, 'doomed', lambda m, name=name: destroy_the_others(name), qos)
+        spin_until(executor, lambda: publisher.get_subscription_count() == 2)
+        for name in ('timer_a', 'timer_b'):
+            entities[name] = node.create_timer(0.005, lambda name=name: destroy_the_others(name))
+        publisher.publish(Int32(data=1))
+        time.sleep(0.05)  # both timers due and the message delivered: one wait sees all four
+        executor.spin_once(timeout_sec=1.0)
+        assert len(calls) == 1, calls
+        for _ in range(5):
+            executor.spin_once(timeout_sec=0.02)
+        assert set(calls) == {calls[0]} and list(entities) == [calls[0]], calls
+
+
 def test_an_exception_in_a_callback_leaves_spin_once(ros_env):
     with executor_with_node(ros_env) as (executor, node):
         def fail() -> None:

@@ -26,75 +26,29 @@ executors: SIGINT ends :meth:`spin` with ExternalShutdownException, :meth:`shutd
 it quietly, exceptions from callbacks propagate out of :meth:`spin_once`. Like theirs, a
 ``spin_once`` may return without having run a callback (here also when an event poll is
 due).
+
+Whatever it needs of rclpy beyond the public API (the C wait set, the entities' handles, a
+few underscore attributes) goes through :mod:`quad_msgs_util.rclpy_compat`, which also says
+which rclpy versions it was tested with: ``node_runtime.make_executor`` uses rclpy's
+SingleThreadedExecutor on any other.
 """
 
 from __future__ import annotations
 
 import inspect
 import time
-from typing import Any, Callable, Iterator, Optional, Sequence
+from typing import Any, Callable, Optional
 
+from quad_msgs_util import rclpy_compat as compat
+from quad_msgs_util.rclpy_compat import WaitSet
 from rclpy.event_handler import EventHandler
 from rclpy.exceptions import InvalidHandle
 from rclpy.executors import Executor, ExternalShutdownException, TimeoutObject
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.task import Future
 from rclpy.utilities import timeout_sec_to_nsec
 
 #: Seconds between two polls of the QoS event handlers.
 EVENT_POLL_PERIOD = 0.5
-
-
-class _WaitSet:
-    """An rcl wait set over fixed entities, and where each ready pointer leads."""
-
-    def __init__(self, context: Any, subscriptions: Sequence, timers: Sequence,
-                 clients: Sequence, services: Sequence, guards: Sequence,
-                 waitables: Sequence) -> None:
-        self.subscriptions = list(subscriptions)
-        self.timers = list(timers)
-        self.clients = list(clients)
-        self.services = list(services)
-        self.guards = list(guards)
-        self.waitables = list(waitables)
-        extra = [w.get_num_entities() for w in self.waitables]
-        self.handle = _rclpy.WaitSet(
-            len(self.subscriptions) + sum(n.num_subscriptions for n in extra),
-            len(self.guards) + sum(n.num_guard_conditions for n in extra),
-            len(self.timers) + sum(n.num_timers for n in extra),
-            len(self.clients) + sum(n.num_clients for n in extra),
-            len(self.services) + sum(n.num_services for n in extra),
-            sum(n.num_events for n in extra), context.handle)
-        self.by_subscription = {s.handle.pointer: s for s in self.subscriptions}
-        self.by_timer = {t.handle.pointer: t for t in self.timers}
-        self.by_client = {c.handle.pointer: c for c in self.clients}
-        self.by_service = {s.handle.pointer: s for s in self.services}
-        self.by_guard = {g.handle.pointer: g for g in self.guards}
-
-    def ready(self, kind: str, table: dict) -> Iterator[Any]:
-        """Yield the entities of one kind that the last wait found ready, from their table."""
-        for pointer in self.handle.get_ready_entities(kind):
-            entity = table.get(pointer)
-            if entity is not None:
-                yield entity
-
-    def wait(self, timeout_ns: int) -> None:
-        """Put every entity back (rcl_wait drops the ones not ready) and wait."""
-        handle = self.handle
-        handle.clear_entities()
-        for subscription in self.subscriptions:
-            handle.add_subscription(subscription.handle)
-        for timer in self.timers:
-            handle.add_timer(timer.handle)
-        for client in self.clients:
-            handle.add_client(client.handle)
-        for service in self.services:
-            handle.add_service(service.handle)
-        for guard in self.guards:
-            handle.add_guard_condition(guard.handle)
-        for waitable in self.waitables:
-            waitable.add_to_wait_set(handle)
-        handle.wait(timeout_ns)
 
 
 class LeanExecutor(Executor):
@@ -103,12 +57,12 @@ class LeanExecutor(Executor):
     def __init__(self, *, context: Any = None) -> None:
         super().__init__(context=context)
         self._composition: Optional[tuple] = None
-        self._main: Optional[_WaitSet] = None
-        self._events: Optional[_WaitSet] = None
+        self._main: Optional[WaitSet] = None
+        self._events: Optional[WaitSet] = None
         self._next_event_poll = 0.0
 
     # -- composition ------------------------------------------------------------------
-    def _wait_sets(self) -> tuple[_WaitSet, Optional[_WaitSet]]:
+    def _wait_sets(self) -> tuple[WaitSet, Optional[WaitSet]]:
         """Return the main and the event wait set of the nodes as they are now."""
         subscriptions: list = []
         timers: list = []
@@ -127,9 +81,9 @@ class LeanExecutor(Executor):
         if composition != self._composition:
             events = [w for w in waitables if isinstance(w, EventHandler)]
             others = [w for w in waitables if not isinstance(w, EventHandler)]
-            self._main = _WaitSet(self._context, subscriptions, timers, clients, services,
-                                  guards + [self._guard, self._sigint_gc], others)
-            self._events = _WaitSet(self._context, (), (), (), (), (), events) \
+            self._main = WaitSet(self.context, subscriptions, timers, clients, services,
+                                 guards + compat.executor_guard_conditions(self), others)
+            self._events = WaitSet(self.context, (), (), (), (), (), events) \
                 if events else None
             self._composition = composition
         return self._main, self._events
@@ -145,12 +99,9 @@ class LeanExecutor(Executor):
 
     def _run_tasks(self) -> None:
         """Resume the tasks not yet done (create_task, coroutine callbacks, waitables)."""
-        if not self._tasks:
+        if not compat.has_pending_tasks(self):
             return
-        with self._tasks_lock:
-            tasks = [entry for entry in self._tasks if not entry[0].done()]
-            self._tasks = tasks
-        for task, _entity, _node in tasks:
+        for task in compat.pending_tasks(self):
             if not task.executing() and not task.done():
                 task()
                 if task.exception() is not None:
@@ -159,7 +110,7 @@ class LeanExecutor(Executor):
     # -- spinning ---------------------------------------------------------------------
     def spin_once(self, timeout_sec: Optional[float] = None) -> None:
         """Wait once (at most until the next event poll) and run every ready callback."""
-        if self._is_shutdown:
+        if compat.executor_is_shut_down(self):
             return
         self._run_tasks()
         main, events = self._wait_sets()
@@ -169,9 +120,9 @@ class LeanExecutor(Executor):
             timeout_ns = to_poll if timeout_ns < 0 else min(timeout_ns, to_poll)
         try:
             main.wait(timeout_ns)
-            if self._is_shutdown:
+            if compat.executor_is_shut_down(self):
                 return
-            if not self._context.ok():
+            if not self.context.ok():
                 raise ExternalShutdownException()
             self._dispatch(main)
             if events is not None and time.monotonic() >= self._next_event_poll:
@@ -184,48 +135,44 @@ class LeanExecutor(Executor):
             self._composition = None
         self._run_tasks()
 
-    def _dispatch(self, wait_set: _WaitSet) -> None:
+    def _dispatch(self, wait_set: WaitSet) -> None:
         """Run the callback of every entity the last wait found ready."""
-        handle = wait_set.handle
-        for timer in wait_set.ready('timer', wait_set.by_timer):
-            if timer.handle.is_timer_ready():
-                timer.handle.call_timer()
+        for timer in wait_set.ready('timer'):
+            if compat.take_timer(timer):
                 self._call(timer.callback)
-        for subscription in wait_set.ready('subscription', wait_set.by_subscription):
-            taken = subscription.handle.take_message(subscription.msg_type, subscription.raw)
+        for subscription in wait_set.ready('subscription'):
+            taken = compat.take_message(subscription)
             if taken is None:
                 continue
-            message_only = subscription.CallbackType.MessageOnly
-            if subscription._callback_type is message_only:  # noqa: SLF001
-                self._call(subscription.callback, taken[0])
-            else:
+            if compat.wants_message_info(subscription):
                 self._call(subscription.callback, *taken)
-        for service in wait_set.ready('service', wait_set.by_service):
-            request, header = service.handle.service_take_request(service.srv_type.Request)
+            else:
+                self._call(subscription.callback, taken[0])
+        for service in wait_set.ready('service'):
+            request, header = compat.take_request(service)
             if header is None:
                 continue
             response = self._call(service.callback, request, service.srv_type.Response())
             if response is not None:
                 service.send_response(response, header)
-        for client in wait_set.ready('client', wait_set.by_client):
-            header, response = client.handle.take_response(client.srv_type.Response)
+        for client in wait_set.ready('client'):
+            header, response = compat.take_response(client)
             if header is None:
                 continue
             try:
                 future = client.get_pending_request(header.request_id.sequence_number)
             except KeyError:  # the request was cancelled
                 continue
-            future._set_executor(self)  # noqa: SLF001
+            compat.bind_future(future, self)
             future.set_result(response)
-        for guard in wait_set.ready('guard_condition', wait_set.by_guard):
+        for guard in wait_set.ready('guard_condition'):
             if guard.callback is not None:
                 self._call(guard.callback)
-        for waitable in wait_set.waitables:
-            if waitable.is_ready(handle):
-                data = waitable.take_data()
-                for future in waitable._futures:  # noqa: SLF001
-                    future._set_executor(self)  # noqa: SLF001
-                self.create_task(waitable.execute, data)
+        for waitable in wait_set.ready_waitables():
+            data = waitable.take_data()
+            for future in compat.waitable_futures(waitable):
+                compat.bind_future(future, self)
+            self.create_task(waitable.execute, data)
 
     def spin_once_until_future_complete(self, future: Future,
                                         timeout_sec: Optional[float | TimeoutObject] = None

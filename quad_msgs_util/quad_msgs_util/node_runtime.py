@@ -20,11 +20,14 @@ import time
 from typing import Any, Callable, Optional, Sequence
 
 from quad_msgs_util.lean_executor import LeanExecutor
+from quad_msgs_util.rclpy_compat import lean_executor_unsupported, RCLError
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
-from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
+
+#: Values of $QUAD_EXECUTOR.
+EXECUTORS = ('lean', 'single')
 
 
 def make_executor(kind: Optional[str] = None, context: Optional[Context] = None) -> Executor:
@@ -33,14 +36,20 @@ def make_executor(kind: Optional[str] = None, context: Optional[Context] = None)
 
     'lean' is :class:`quad_msgs_util.lean_executor.LeanExecutor`, which keeps its wait set
     between spins and costs about 40 % less CPU a message than rclpy's
-    SingleThreadedExecutor ('single', kept to compare against and as a fallback).
+    SingleThreadedExecutor ('single', kept to compare against and as a fallback). On an rclpy
+    it was not tested with (``rclpy_compat.TESTED_RCLPY_VERSIONS``), 'lean' gives rclpy's
+    SingleThreadedExecutor and one warning line that says why.
     """
     kind = kind or os.environ.get('QUAD_EXECUTOR', 'lean')
+    if kind not in EXECUTORS:
+        raise ValueError(f'QUAD_EXECUTOR = {kind!r}: must be lean or single')
     if kind == 'lean':
-        return LeanExecutor(context=context)
-    if kind == 'single':
-        return SingleThreadedExecutor(context=context)
-    raise ValueError(f'QUAD_EXECUTOR = {kind!r}: must be lean or single')
+        reason = lean_executor_unsupported()
+        if reason is None:
+            return LeanExecutor(context=context)
+        rclpy.logging.get_logger('quad_msgs_util.node_runtime').warning(
+            f"{reason}: using rclpy's SingleThreadedExecutor instead of the LeanExecutor")
+    return SingleThreadedExecutor(context=context)
 
 
 def stops_quietly(callback: Callable) -> Callable:
@@ -56,7 +65,7 @@ def stops_quietly(callback: Callable) -> Callable:
     def guarded(node: Node, *args: Any) -> Any:
         try:
             return callback(node, *args)
-        except rclpy_implementation.RCLError:
+        except RCLError:
             if node.context.ok():
                 raise
             raise ExternalShutdownException() from None
@@ -136,7 +145,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Optional[Sequence[s
     """
     try:
         rclpy.init(args=args)
-    except rclpy_implementation.RCLError as error:
+    except RCLError as error:
         # A malformed --ros-args (e.g. ``-p name`` without ``:=value``): rcl's reason, one line.
         reason = ' '.join(str(error).split()).split(', at /')[0]
         print(f'error: invalid ROS arguments: {reason}', file=sys.stderr)
