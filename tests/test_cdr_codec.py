@@ -139,3 +139,45 @@ def test_truncated_and_foreign_bytes_raise_cdr_error() -> None:
     huge[20:24] = struct.pack('<I', 10**6)  # the name count, after frame_id '' and padding
     with pytest.raises(CdrError, match='more than'):
         decode_joint_state(bytes(huge))
+
+
+# -- the shared byte-level rules (quad_msgs_util.cdr_bytes) ----------------------------------
+def test_alignment_counts_from_the_end_of_the_encapsulation_header() -> None:
+    from quad_msgs_util.cdr_bytes import align, padding
+    # Offsets 4..12 of the buffer are 0..8 of the CDR stream.
+    assert [align(p, 8) for p in range(4, 14)] == [4, 12, 12, 12, 12, 12, 12, 12, 12, 20]
+    assert [padding(p, 4) for p in range(4, 9)] == [0, 3, 2, 1, 0]
+    assert all(padding(p, 1) == 0 for p in range(4, 20))
+
+
+def test_byte_reader_helpers_report_what_and_where() -> None:
+    from quad_msgs_util.cdr_bytes import byte_order, read_sequence_length, read_uint32
+    assert byte_order(b'\x00\x01\x00\x00') == '<' and byte_order(b'\x00\x00\x00\x00') == '>'
+    with pytest.raises(CdrError, match='encapsulation missing'):
+        byte_order(b'')
+    data = b'\x00\x01\x00\x00' + b'\x01' + b'\x00' * 3 + struct.pack('<I', 7)
+    assert read_uint32('<', data, 5, 'X') == (7, 12)  # aligned from 5 to 8
+    with pytest.raises(CdrError, match='X of 12 bytes: truncated at byte 12'):
+        read_uint32('<', data, 9, 'X')
+    with pytest.raises(CdrError, match='X sequence of 7 elements: more than 6'):
+        read_sequence_length('<', data, 8, 6, 'X')
+
+
+def test_the_analysis_reads_with_the_same_rules() -> None:
+    """cdr_columns lays messages out with cdr_bytes (no alignment code of its own)."""
+    pytest.importorskip('numpy')
+    from quad_msgs_util import cdr_bytes
+    from quad_msgs_util.analysis import cdr_columns
+    assert cdr_columns.align is cdr_bytes.align
+    assert not hasattr(cdr_columns, '_align')
+
+
+def test_the_codec_pulls_in_neither_numpy_nor_rosbags() -> None:
+    """The control loop's codec stays light: importing it loads no numpy or rosbags."""
+    import subprocess
+    import sys
+    code = ('import sys, quad_msgs_util.cdr_codec, quad_msgs_util.cdr_bytes; '
+            "print(sorted(m for m in ('numpy', 'rosbags') if m in sys.modules))")
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == '[]'

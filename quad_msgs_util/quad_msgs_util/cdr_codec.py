@@ -13,7 +13,9 @@ other subscriber, recorder and ``ros2 topic echo`` sees the standard types.
 Layout: classic CDR (XCDR1) with its 4-byte encapsulation header, which is what ROS 2 Jazzy's
 rmw implementations use; primitives are aligned to their size counted from the end of that
 header. Readers accept both byte orders; anything else (XCDR2, truncated data) raises
-:class:`CdrError`, and the nodes then fall back to rclpy's deserializer.
+:class:`CdrError`, and the nodes then fall back to rclpy's deserializer. The byte-level rules
+(alignment, encapsulation, lengths) are :mod:`quad_msgs_util.cdr_bytes`, which the bag
+analysis shares.
 """
 
 from __future__ import annotations
@@ -21,25 +23,22 @@ from __future__ import annotations
 import struct
 from typing import NamedTuple, Sequence
 
+from quad_msgs_util.cdr_bytes import (CdrError, HEADER_LE, padding,
+                                      read_sequence_length, read_stamped_header, read_uint32,
+                                      unpack)
+
+__all__ = ['CdrError', 'decode_imu', 'decode_joint_state', 'HEADER_LE', 'ImuEncoder',
+           'ImuReading', 'JointStateEncoder', 'JointStateReading', 'MAX_SEQUENCE',
+           'NANOSECONDS']
+
 NANOSECONDS = 1_000_000_000
-HEADER_LE = b'\x00\x01\x00\x00'  # CDR_LE, no options
-_BYTE_ORDER = {0: '>', 1: '<'}  # encapsulation id CDR_BE = 0, CDR_LE = 1
 MAX_SEQUENCE = 4096  # a JointState with more joints than this is not a motor command
-
-
-class CdrError(ValueError):
-    """Bytes that are not a classic-CDR message of the expected type."""
-
-
-def _pad(position: int, size: int) -> int:
-    """Bytes of padding that align ``position`` (from the buffer start) to ``size``."""
-    return -(position - 4) % size
 
 
 def _string(text: str, position: int) -> tuple[bytes, int]:
     """CDR of a string at ``position`` (length with NUL, bytes, NUL); return it and the end."""
     encoded = text.encode('utf-8') + b'\x00'
-    pad = _pad(position, 4)
+    pad = padding(position, 4)
     block = b'\x00' * pad + struct.pack('<I', len(encoded)) + encoded
     return block, position + len(block)
 
@@ -64,7 +63,7 @@ class ImuEncoder:
 
     def __init__(self, frame_id: str, variances: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
         frame, end = _header_block(frame_id)
-        pad = _pad(end, 8)
+        pad = padding(end, 8)
         self._struct = struct.Struct(f'<4siI{len(frame) + pad}s4d9d3d9d3d9d')
         self._frame = frame + b'\x00' * pad
         self._covariances = [tuple(float(v) if i in (0, 4, 8) else 0.0 for i in range(9))
@@ -82,9 +81,9 @@ class ImuEncoder:
 
 def decode_imu(data: bytes) -> ImuReading:
     """Read stamp, orientation, angular velocity and linear acceleration of a serialized Imu."""
-    order, sec, nanosec, position = _read_header(data)
-    position += _pad(position, 8)
-    values = _unpack(f'{order}37d', data, position, 'Imu')  # every field: none truncated
+    order, sec, nanosec, position = read_stamped_header(data)
+    position += padding(position, 8)
+    values = unpack(f'{order}37d', data, position, 'Imu')  # every field: none truncated
     return ImuReading(sec * NANOSECONDS + nanosec, values[0:4], values[13:16], values[25:28])
 
 
@@ -105,7 +104,7 @@ class JointStateEncoder:
     def __init__(self, names: Sequence[str], frame_id: str = '') -> None:
         block, position = _header_block(frame_id)
         parts = [block]
-        pad = _pad(position, 4)
+        pad = padding(position, 4)
         parts.append(b'\x00' * pad + struct.pack('<I', len(names)))
         position += pad + 4
         for name in names:
@@ -113,17 +112,17 @@ class JointStateEncoder:
             parts.append(encoded)
         count = len(names)
         # position: empty sequence (no element, so no alignment); velocity: count, doubles
-        pad = _pad(position, 4)
+        pad = padding(position, 4)
         parts.append(b'\x00' * pad + struct.pack('<II', 0, count))
         position += pad + 8
-        pad = _pad(position, 8) if count else 0
+        pad = padding(position, 8) if count else 0
         parts.append(b'\x00' * pad)
         position += pad + 8 * count
         middle = b''.join(parts)
-        pad = _pad(position, 4)
+        pad = padding(position, 4)
         effort_count = b'\x00' * pad + struct.pack('<I', count)
         position += pad + 4
-        pad = _pad(position, 8) if count else 0
+        pad = padding(position, 8) if count else 0
         effort_count += b'\x00' * pad
         self._count = count
         self._struct = struct.Struct(f'<4siI{len(middle)}s{count}d{len(effort_count)}s{count}d')
@@ -142,13 +141,11 @@ class JointStateEncoder:
 
 def decode_joint_state(data: bytes) -> JointStateReading:
     """Read every field of a serialized JointState (frame_id skipped)."""
-    order, sec, nanosec, position = _read_header(data)
-    count, position = _sequence_length(order, data, position)
+    order, sec, nanosec, position = read_stamped_header(data)
+    count, position = read_sequence_length(order, data, position, MAX_SEQUENCE, 'JointState')
     names = []
     for _ in range(count):
-        position += _pad(position, 4)
-        (length,) = _unpack(f'{order}I', data, position, 'JointState')
-        position += 4
+        length, position = read_uint32(order, data, position, 'JointState')
         if length < 1 or position + length > len(data):
             raise CdrError(f'JointState name of {length} bytes at byte {position}: beyond the '
                            f'{len(data)}-byte message')
@@ -156,37 +153,12 @@ def decode_joint_state(data: bytes) -> JointStateReading:
         position += length
     arrays = []
     for _ in range(3):  # position, velocity, effort
-        count, position = _sequence_length(order, data, position)
+        count, position = read_sequence_length(order, data, position, MAX_SEQUENCE,
+                                               'JointState')
         if count:
-            position += _pad(position, 8)
-            arrays.append(_unpack(f'{order}{count}d', data, position, 'JointState'))
+            position += padding(position, 8)
+            arrays.append(unpack(f'{order}{count}d', data, position, 'JointState'))
             position += 8 * count
         else:
             arrays.append(())
     return JointStateReading(sec * NANOSECONDS + nanosec, names, *arrays)
-
-
-# -- reading -------------------------------------------------------------------------------------
-def _unpack(fmt: str, data: bytes, position: int, what: str) -> tuple:
-    try:
-        return struct.unpack_from(fmt, data, position)
-    except struct.error:
-        raise CdrError(f'{what} of {len(data)} bytes: truncated at byte {position}') from None
-
-
-def _read_header(data: bytes) -> tuple[str, int, int, int]:
-    """Byte order, stamp and the offset after a std_msgs/Header (frame_id skipped)."""
-    if len(data) < 16 or data[0] != 0 or data[1] not in _BYTE_ORDER:
-        raise CdrError(f'not classic CDR: encapsulation {bytes(data[:4]).hex() or "missing"} '
-                       '(want 0000 or 0001)')
-    order = _BYTE_ORDER[data[1]]
-    sec, nanosec, length = struct.unpack_from(f'{order}iII', data, 4)
-    return order, sec, nanosec, 16 + length
-
-
-def _sequence_length(order: str, data: bytes, position: int) -> tuple[int, int]:
-    position += _pad(position, 4)
-    (count,) = _unpack(f'{order}I', data, position, 'JointState')
-    if count > MAX_SEQUENCE:
-        raise CdrError(f'JointState sequence of {count} elements: more than {MAX_SEQUENCE}')
-    return count, position + 4

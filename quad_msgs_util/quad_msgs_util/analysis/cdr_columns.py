@@ -11,6 +11,9 @@ data and unsupported field types fall back to rosbags' per-message deserializer.
 
 Columns are keyed by dotted paths: ``header.stamp.sec``, ``vector.x``, ``velocity.2``,
 ``name.0``, ``points.0.positions.1``.
+
+The CDR rules themselves (encapsulation, alignment, length prefixes) are those of
+:mod:`quad_msgs_util.cdr_bytes`, shared with the nodes' codec.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ from dataclasses import dataclass, field
 from typing import Any, Iterable, Sequence
 
 import numpy as np
+from quad_msgs_util.cdr_bytes import align, byte_order, CdrError, read_uint32
 from rosbags.interfaces import Nodetype
 
 PRIMITIVES: dict[str, str] = {
@@ -43,11 +47,6 @@ class _Unsupported(Exception):
     pass
 
 
-def _align(pos: int, size: int) -> int:
-    rel = pos - 4
-    return 4 + (rel + size - 1) // size * size
-
-
 def _wanted(path: str, wanted: Sequence[str] | None) -> bool:
     if wanted is None:
         return True
@@ -63,21 +62,24 @@ def message_layout(
 ) -> Layout:
     """Work out the layout of the little-endian CDR message ``raw`` (raises on failure)."""
     raw = bytes(raw)
-    if len(raw) < 4 or raw[1] != 0x01:
-        raise _Unsupported('not little-endian CDR')
+    try:
+        if byte_order(raw) != '<':
+            raise _Unsupported('big-endian CDR')
+    except CdrError as error:
+        raise _Unsupported(str(error)) from None
     lay = Layout(len(raw))
 
-    def u32(pos: int) -> int:
-        if pos + 4 > len(raw):
-            raise _Unsupported('past end')
-        return int.from_bytes(raw[pos:pos + 4], 'little')
+    def u32(pos: int) -> tuple[int, int]:
+        """Read the aligned length prefix at ``pos``; return it and where it ends."""
+        try:
+            return read_uint32('<', raw, pos, msgtype)
+        except CdrError:
+            raise _Unsupported('past end') from None
 
     def base(tname: str, path: str, pos: int, leaf: str) -> int:
         if tname == 'string':
-            pos = _align(pos, 4)
-            n = u32(pos)
-            lay.structural.extend(range(pos, pos + 4))
-            start = pos + 4
+            n, start = u32(pos)
+            lay.structural.extend(range(start - 4, start))
             if start + n > len(raw):
                 raise _Unsupported('string past end')
             if leaf not in FREE_STRINGS:
@@ -89,7 +91,7 @@ def message_layout(
             raise _Unsupported(tname)
         dt = PRIMITIVES[tname]
         size = np.dtype(dt).itemsize
-        pos = _align(pos, size)
+        pos = align(pos, size)
         if pos + size > len(raw):
             raise _Unsupported('past end')
         if _wanted(path, wanted):
@@ -109,10 +111,8 @@ def message_layout(
             return pos
         if kind == Nodetype.SEQUENCE:
             sub = arg[0]
-            pos = _align(pos, 4)
-            count = u32(pos)
-            lay.structural.extend(range(pos, pos + 4))
-            pos += 4
+            count, pos = u32(pos)
+            lay.structural.extend(range(pos - 4, pos))
             if count > len(raw):
                 raise _Unsupported('bad sequence length')
             for i in range(count):
