@@ -7,8 +7,9 @@ from pathlib import Path
 from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
-from quad_plant.attitude import rotation_matrix
-from quad_plant.dynamics import body_torques, make_derivative
+from quad_plant.attitude import (normalized_quaternion, quaternion_from_euler, rotation_matrix,
+                                 rotation_matrix_from_quaternion)
+from quad_plant.dynamics import body_torques, LAYOUTS, make_derivative
 from quad_plant.integrator import rk4_step
 from quad_plant.simulation import Simulation
 from quad_plant.vehicle import load_vehicle
@@ -29,8 +30,9 @@ def manoeuvre_voltages(vehicle, x, t):
     """
     Deterministic PD-like voltage command: steps in roll, pitch and yaw setpoints.
 
-    Self-contained (no controller package) so that the plant tests do not depend on
-    quad_control. Returns four voltages, held for 0.1 s by the callers.
+    ``x`` holds (roll, pitch, yaw, p, q, r) first. Self-contained (no controller package) so
+    that the plant tests do not depend on quad_control. Returns four voltages, held for 0.1 s
+    by the callers.
     """
     target = (math.radians(20.0) * (1 if t % 4.0 < 2.0 else -1),
               math.radians(-15.0) if t > 3.0 else 0.0,
@@ -46,6 +48,15 @@ def manoeuvre_voltages(vehicle, x, t):
     squares = (0.5 * (s13 - u2 / b), 0.5 * (s24 - u1 / b), 0.5 * (s13 + u2 / b),
                0.5 * (s24 + u1 / b))
     return tuple(vehicle.motor.steady_voltage(math.sqrt(max(s, 0.0)), d) for s in squares)
+
+
+def outputs(simulation):
+    """Snapshot as the Euler-model state vector (angles, rates, rotors, position, velocity)."""
+    snap = simulation.snapshot()
+    row = [snap.roll, snap.pitch, snap.yaw, *snap.angular_velocity, *snap.rotor_speeds]
+    if simulation.free_flight:
+        row += [*snap.position, *snap.velocity]
+    return row
 
 
 def reference_solution(derivative, x0, voltages, b, d, segment, rtol):
@@ -74,112 +85,152 @@ def rk4_run(derivative, x0, voltages, b, d, segment, step):
     return np.array(out)
 
 
-def test_rk4_matches_dop853_attitude_mode():
-    """Simulation (RK4, 1 ms) agrees with solve_ivp DOP853 on a 10 s varying-voltage run."""
-    simulation = Simulation(TABULATED, 'attitude', initial_attitude=(0.1, -0.05, 0.2),
-                            initial_rates=(0.3, -0.2, 0.1))
-    derivative = make_derivative(TABULATED, False)
-    x0 = list(simulation.state)
+@pytest.mark.parametrize('mode', ['attitude', 'free_flight'])
+@pytest.mark.parametrize('model', ['euler', 'quaternion'])
+def test_rk4_matches_dop853(model, mode):
+    """
+    Simulation (RK4, 1 ms) of either attitude model agrees with DOP853 over 10 s.
+
+    The reference integrates the Euler-angle equations (an independent formulation for the
+    quaternion model) with rtol 1e-13, restarting at every voltage change; the run stays
+    away from pitch +-90 degrees, where the reference itself is singular.
+    """
+    free_flight = mode == 'free_flight'
+    simulation = Simulation(TABULATED, mode, initial_attitude=(0.1, -0.05, 0.2),
+                            initial_rates=(0.3, -0.2, 0.1), attitude_model=model)
+    derivative = make_derivative(TABULATED, free_flight)
+    x0 = outputs(simulation)
     voltages, states = [], [x0]
     for k in range(100):
-        held = manoeuvre_voltages(TABULATED, simulation.state, 0.1 * k)
+        held = manoeuvre_voltages(TABULATED, states[-1], 0.1 * k)
         voltages.append(held)
         simulation.advance(held, 0.1)
-        states.append(list(simulation.state))
+        states.append(outputs(simulation))
     rk4 = np.array(states)
     assert np.ptp(np.array(voltages)) > 0.3      # the voltages really vary
     assert np.abs(rk4[:, 0]).max() > math.radians(15.0)  # and the vehicle really moves
     b, d = TABULATED.thrust_coefficient, TABULATED.drag_coefficient
-    reference = reference_solution(derivative, x0, voltages, b, d, 0.1, 1e-10)
+    reference = reference_solution(derivative, x0, voltages, b, d, 0.1, 1e-13)
     error = np.abs(rk4 - reference).max(axis=0)
-    print(f'\nattitude mode |RK4 - DOP853|: angles {error[:3].max():.2e} rad, rates '
+    print(f'\n{model} {mode} |RK4 - DOP853|: angles {error[:3].max():.2e} rad, rates '
           f'{error[3:6].max():.2e} rad/s, rotors {error[6:10].max():.2e} rad/s')
-    # Measured: angles 9e-13 rad, rates 4e-12 rad/s, rotors 6e-10 rad/s; about half of it is
-    # DOP853's own error at rtol 1e-10. Bounds are ~10x the measurement (platform rounding).
+    # Measured (both models, both modes): angles 1.6-1.9e-12 rad, rates 8.3e-12 rad/s,
+    # rotors 7.3e-10 rad/s; free flight position 2.8e-10 m. Bounds ~5x the measurement.
     assert error[:3].max() < 1e-11
     assert error[3:6].max() < 5e-11
     assert error[6:10].max() < 5e-9
-    # RK4 really is 4th order: against a tighter reference, halving the step cuts the error
-    # ~16x (measured 7.7e-10 -> 4.7e-11 rad/s on the rotors).
-    tight = reference_solution(derivative, x0, voltages, b, d, 0.1, 1e-13)
-    half = rk4_run(derivative, x0, voltages, b, d, 0.1, 5e-4)
-    coarse_error = np.abs(rk4[:, 6:10] - tight[:, 6:10]).max()
-    fine_error = np.abs(half[:, 6:10] - tight[:, 6:10]).max()
-    assert 10.0 < coarse_error / fine_error < 24.0
+    if free_flight:
+        assert np.abs(rk4[:, 10:13]).max() > 0.5     # it really flies somewhere
+        assert error[10:13].max() < 2e-9
+        assert error[13:16].max() < 5e-10
+    if model == 'euler' and not free_flight:
+        # RK4 really is 4th order: against the tight reference, halving the step cuts the
+        # error ~16x (measured 7.7e-10 -> 4.7e-11 rad/s on the rotors).
+        half = rk4_run(derivative, x0, voltages, b, d, 0.1, 5e-4)
+        coarse_error = np.abs(rk4[:, 6:10] - reference[:, 6:10]).max()
+        fine_error = np.abs(half[:, 6:10] - reference[:, 6:10]).max()
+        assert 10.0 < coarse_error / fine_error < 24.0
 
 
-def test_rk4_matches_dop853_free_flight():
-    """rk4_step (1 ms) on the free-flight derivative agrees with DOP853 over 10 s."""
+def test_euler_model_is_the_first_release_model():
+    """attitude_model euler steps exactly the Euler derivative with plain RK4 (bit for bit)."""
+    simulation = Simulation(TABULATED, 'free_flight', initial_attitude=(0.1, -0.05, 0.2),
+                            initial_rates=(0.3, -0.2, 0.1), attitude_model='euler')
     derivative = make_derivative(TABULATED, True)
+    x = list(simulation.state)
     b, d = TABULATED.thrust_coefficient, TABULATED.drag_coefficient
-    x = [0.1, -0.05, 0.2, 0.3, -0.2, 0.1] + [TABULATED.hover_rotor_speed] * 4 + [0.0] * 6
-    x0 = list(x)
-    voltages = []
-    for k in range(100):
-        held = manoeuvre_voltages(TABULATED, x, 0.1 * k)
-        voltages.append(held)
-        for _ in range(100):
-            x = rk4_step(derivative, x, 1e-3, held, b, d, NO_DISTURBANCE)
-    rk4 = rk4_run(derivative, x0, voltages, b, d, 0.1, 1e-3)
-    assert rk4[-1].tolist() == x
-    assert np.abs(rk4[:, 10:13]).max() > 0.5     # it really flies somewhere
-    reference = reference_solution(derivative, x0, voltages, b, d, 0.1, 1e-10)
-    error = np.abs(rk4 - reference).max(axis=0)
-    print(f'\nfree flight |RK4 - DOP853|: angles {error[:3].max():.2e} rad, rates '
-          f'{error[3:6].max():.2e} rad/s, rotors {error[6:10].max():.2e} rad/s, position '
-          f'{error[10:13].max():.2e} m, velocity {error[13:16].max():.2e} m/s')
-    # Measured: 8e-13 rad, 6e-12 rad/s, 7e-10 rad/s (rotors), 1.7e-10 m, 4.6e-11 m/s.
-    assert error[:3].max() < 1e-11
-    assert error[3:6].max() < 5e-11
-    assert error[6:10].max() < 5e-9
-    assert error[10:13].max() < 2e-9
-    assert error[13:16].max() < 5e-10
+    held = manoeuvre_voltages(TABULATED, x, 0.0)
+    simulation.advance_steps(held, 200)
+    for _ in range(200):
+        x = rk4_step(derivative, x, 1e-3, held, b, d, NO_DISTURBANCE)
+    assert simulation.state == x
 
 
-def torque_free_errors(vehicle, step, duration=10.0):
-    """Max relative drift of kinetic energy and world angular momentum, rotors stopped."""
-    derivative = make_derivative(vehicle, False)
+def torque_free_errors(vehicle, step, duration=10.0, model='euler'):
+    """
+    Max relative drift of kinetic energy and world angular momentum, rotors stopped.
+
+    Euler model: a tumble that stays away from pitch +-90 degrees. Quaternion model: a
+    tumble that passes through pitch +-90 degrees (where the Euler model cannot go);
+    returns also the largest |sin(pitch)| met.
+    """
+    derivative = make_derivative(vehicle, False, model)
     inertia_matrix = inertia(vehicle)
-    x = [0.2, -0.1, 0.3, 0.5, 0.4, 2.0, 0.0, 0.0, 0.0, 0.0]
+    if model == 'euler':
+        x = [0.2, -0.1, 0.3, 0.5, 0.4, 2.0, 0.0, 0.0, 0.0, 0.0]
+    else:
+        x = [*quaternion_from_euler(0.01, -0.1, 0.3), 0.1, 3.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    rates = LAYOUTS[model].rates
 
     def invariants(state):
-        w = np.array(state[3:6])
-        return 0.5 * w @ inertia_matrix @ w, np.array(rotation_matrix(*state[:3])) @ (
-            inertia_matrix @ w)
+        w = np.array(state[rates])
+        rotation = (rotation_matrix(*state[:3]) if model == 'euler'
+                    else rotation_matrix_from_quaternion(*state[:4]))
+        return 0.5 * w @ inertia_matrix @ w, np.array(rotation) @ (inertia_matrix @ w), \
+            abs(rotation[2][0])
 
-    energy0, momentum0 = invariants(x)
-    energy_error = momentum_error = 0.0
+    energy0, momentum0, _ = invariants(x)
+    energy_error = momentum_error = steepest = 0.0
     for k in range(round(duration / step)):
         x = rk4_step(derivative, x, step, (0.0,) * 4, vehicle.thrust_coefficient,
                      vehicle.drag_coefficient, NO_DISTURBANCE)
+        if model == 'quaternion':
+            x[:4] = normalized_quaternion(*x[:4])
         if k % 10 == 9:
-            energy, momentum = invariants(x)
+            energy, momentum, sin_pitch = invariants(x)
+            steepest = max(steepest, sin_pitch)
             energy_error = max(energy_error, abs(energy - energy0) / energy0)
             momentum_error = max(momentum_error,
                                  np.linalg.norm(momentum - momentum0) / np.linalg.norm(momentum0))
-    assert x[6:10] == [0.0] * 4
-    return energy_error, momentum_error
+    assert x[LAYOUTS[model].rotors] == [0.0] * 4
+    return energy_error, momentum_error, steepest
 
 
 TRIAXIAL = dataclasses.replace(VEHICLE, inertia_xx=5e-3, inertia_yy=8e-3)
 
 
+@pytest.mark.parametrize('model', ['euler', 'quaternion'])
 @pytest.mark.parametrize('vehicle', [VEHICLE, TRIAXIAL], ids=['os4', 'triaxial'])
-def test_torque_free_rotation_conserves_energy_and_momentum(vehicle):
+def test_torque_free_rotation_conserves_energy_and_momentum(vehicle, model):
     """Rotors stopped: kinetic energy and R I w are conserved over 10 s at 1 ms."""
-    energy_error, momentum_error = torque_free_errors(vehicle, 1e-3)
-    print(f'\ntorque-free {vehicle.inertia_xx}: energy {energy_error:.1e}, '
-          f'momentum {momentum_error:.1e}')
-    # Measured: energy 1e-14 (rounding), momentum 2.3e-13 (triaxial) / 3.9e-13 (os4).
+    energy_error, momentum_error, steepest = torque_free_errors(vehicle, 1e-3, model=model)
+    print(f'\ntorque-free {model} {vehicle.inertia_xx}: energy {energy_error:.1e}, '
+          f'momentum {momentum_error:.1e}, max |sin pitch| {steepest:.6f}')
+    # Measured: energy 1e-14 (rounding), momentum 2.3e-13 (triaxial) / 3.9e-13 (os4) with the
+    # Euler model; the quaternion model tumbles through pitch +-90 degrees (3 rad/s about y).
     assert energy_error < 1e-11
     assert momentum_error < 1e-11
+    if model == 'quaternion':
+        assert steepest > math.sin(math.radians(88.0))
 
 
-def test_torque_free_momentum_error_is_fourth_order():
+@pytest.mark.parametrize('model', ['euler', 'quaternion'])
+def test_torque_free_momentum_error_is_fourth_order(model):
     """Halving the step cuts the angular momentum drift ~16x (RK4, not a lower order)."""
-    _, coarse = torque_free_errors(TRIAXIAL, 2e-3, 5.0)
-    _, fine = torque_free_errors(TRIAXIAL, 1e-3, 5.0)
+    _, coarse, _ = torque_free_errors(TRIAXIAL, 2e-3, 5.0, model)
+    _, fine, _ = torque_free_errors(TRIAXIAL, 1e-3, 5.0, model)
     assert coarse / fine > 10.0
+
+
+def test_quaternion_model_takes_any_initial_attitude():
+    """120 deg pitch and upside down are accepted; the outputs are the same rotation."""
+    for attitude in ((0.0, math.radians(120.0), 0.0), (math.pi, 0.0, 0.0),
+                     (0.3, math.radians(-95.0), -2.0)):
+        simulation = Simulation(VEHICLE, initial_attitude=attitude)
+        snapshot = simulation.snapshot()
+        expected = np.array(rotation_matrix(*attitude))
+        assert np.allclose(rotation_matrix(snapshot.roll, snapshot.pitch, snapshot.yaw),
+                           expected, atol=1e-12)
+        assert np.allclose(simulation.rotation(), expected, atol=1e-12)
+        assert snapshot.orientation == quaternion_from_euler(*attitude)
+        # Test stand: the accelerometer reads R^T (0, 0, g).
+        assert np.allclose(snapshot.specific_force, expected.T @ [0.0, 0.0, VEHICLE.gravity],
+                           atol=1e-12)
+    snapshot = Simulation(VEHICLE, initial_attitude=(0.0, math.radians(120.0), 0.0)).snapshot()
+    assert (snapshot.roll, snapshot.pitch, snapshot.yaw) == pytest.approx(
+        (math.pi, math.radians(60.0), math.pi), abs=1e-12)
+    with pytest.raises(ValueError, match='attitude_model'):
+        Simulation(VEHICLE, attitude_model='matrix')
 
 
 def test_tabulated_hover_speed():
@@ -193,7 +244,7 @@ def test_hover_holds(vehicle, mode):
     """Started at hover with the hover voltage, attitude and altitude drift < 1e-9 over 5 s."""
     simulation = Simulation(vehicle, mode, initial_position=(1.0, 2.0, 3.0))
     hover = vehicle.hover_rotor_speed
-    assert simulation.state[6:10] == [hover] * 4
+    assert simulation.snapshot().rotor_speeds == (hover,) * 4
     voltage = vehicle.motor.steady_voltage(hover, vehicle.drag_coefficient)
     assert simulation.hover_voltage == pytest.approx(voltage, rel=1e-15)
     simulation.advance((simulation.hover_voltage,) * 4, 5.0)
@@ -344,7 +395,9 @@ def test_simulation_validation_and_clamping():
     with pytest.raises(ValueError, match='physics_step'):
         Simulation(VEHICLE, physics_step=0.0)
     with pytest.raises(ValueError, match='pitch'):
-        Simulation(VEHICLE, initial_attitude=(0.0, math.radians(89.5), 0.0))
+        Simulation(VEHICLE, initial_attitude=(0.0, math.radians(89.5), 0.0),
+                   attitude_model='euler')
+    Simulation(VEHICLE, initial_attitude=(0.0, math.radians(89.5), 0.0))  # quaternion: fine
     simulation = Simulation(VEHICLE)
     with pytest.raises(ValueError, match='multiple'):
         simulation.advance((6.0,) * 4, 0.0015)

@@ -47,6 +47,22 @@ def rotation_matrix(roll: float, pitch: float, yaw: float) -> tuple[tuple[float,
             (-sp, cp * sr, cp * cr))
 
 
+def rotation_matrix_from_quaternion(x: float, y: float, z: float,
+                                    w: float) -> tuple[tuple[float, ...], ...]:
+    """Body-to-world rotation matrix of a unit quaternion (x, y, z, w), as three row tuples."""
+    return ((1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)),
+            (2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)),
+            (2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)))
+
+
+def normalized_quaternion(x: float, y: float, z: float, w: float) -> Quaternion:
+    """Return the quaternion scaled to unit norm (raises on a zero or non-finite one)."""
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
+    if norm == 0.0 or not math.isfinite(norm):
+        raise ValueError(f'quaternion ({x}, {y}, {z}, {w}): must be finite and non-zero')
+    return x / norm, y / norm, z / norm, w / norm
+
+
 def euler_rates(roll: float, pitch: float, p: float, q: float, r: float) -> Euler:
     """Euler angle rates from body rates (singular at pitch = +-90 degrees)."""
     sr, cr = math.sin(roll), math.cos(roll)
