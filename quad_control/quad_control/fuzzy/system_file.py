@@ -23,7 +23,9 @@ File layout (see ``quad_control/config/fuzzy_lyapunov.yaml``)::
 Every problem raises :class:`FuzzySystemError` with a one-line message
 ``<file>: <key path>: <what is allowed>``, e.g.
 ``fuzzy.yaml: systems.roll.inputs.e.sets.zero.sigma: must be > 0 (got 0.0)``.
-Duplicate mapping keys are refused (plain YAML would silently keep the last one).
+Duplicate mapping keys are refused (plain YAML would silently keep the last one). Messages
+name the file, the key path and what is allowed, never a value of the file (a peer may point
+``fuzzy_file`` at any file on the host): "got a string of 12 characters", not the string.
 """
 
 from __future__ import annotations
@@ -40,7 +42,7 @@ from quad_control.fuzzy.errors import FuzzySystemError
 from quad_control.fuzzy.membership import (check_parameters, make_membership,
                                            MembershipFunction, PARAMETERS)
 from quad_control.fuzzy.rules import KEYWORDS, parse_rule
-import yaml
+from quad_plant.yaml_file import load_yaml_file, shown_path, YamlFileError
 
 #: The systems and inputs a controller file must have (the fuzzy-Lyapunov law feeds (e, e_dot)).
 CONTROLLER_SYSTEMS = ('roll', 'pitch', 'yaw')
@@ -51,35 +53,39 @@ DEFAULT_FILE_NAME = 'fuzzy_lyapunov.yaml'
 _NAME = re.compile(r'^[A-Za-z_][A-Za-z0-9_]*$')
 
 
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """SafeLoader that refuses duplicate keys in a mapping."""
-
-
-def _construct_mapping(loader: yaml.SafeLoader, node: yaml.MappingNode,
-                       deep: bool = False) -> dict:
-    loader.flatten_mapping(node)
-    seen = set()
-    for key_node, _ in node.value:
-        key = loader.construct_object(key_node, deep=deep)
-        if key in seen:
-            mark = key_node.start_mark
-            raise yaml.constructor.ConstructorError(
-                None, None, f'duplicate key {key!r} (line {mark.line + 1})', mark)
-        seen.add(key)
-    return loader.construct_mapping(node, deep=deep)
-
-
-_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
-                                 _construct_mapping)
+MAX_REASON = 300  # characters of one rejection reason (they reach logs and parameter replies)
 
 
 def _one_line(text: str) -> str:
-    return ' '.join(str(text).split())
+    line = ' '.join(str(text).split())
+    return line if len(line) <= MAX_REASON else line[:MAX_REASON - 3] + '...'
 
 
 def _short(value: Any) -> str:
-    text = _one_line(repr(value))
-    return text if len(text) <= 60 else text[:57] + '...'
+    """
+    Say what kind of value the file has, never the value (issue #12.5).
+
+    The file may be any file on the host that a DDS peer named in ``fuzzy_file``; its
+    text must not come back in the reason.
+    """
+    if isinstance(value, bool):
+        return 'a boolean'
+    if isinstance(value, (int, float)):
+        return 'a number'
+    if isinstance(value, str):
+        return f'a string of {len(value)} characters'
+    if isinstance(value, Mapping):
+        return f'a mapping of {len(value)} keys'
+    if isinstance(value, (list, tuple)):
+        return f'a list of {len(value)} items'
+    return 'null' if value is None else f'a {type(value).__name__}'
+
+
+def _key(key: Any) -> str:
+    """Return a key as it may appear in a key path: an identifier of the file, or its kind."""
+    if isinstance(key, str) and len(key) <= 40 and _NAME.match(key):
+        return key
+    return f'<{_short(key)}>'
 
 
 class _Checker:
@@ -89,7 +95,7 @@ class _Checker:
         self.source = source
 
     def fail(self, path: str, message: str) -> FuzzySystemError:
-        return FuzzySystemError(f'{self.source}: {path}: {_one_line(message)}')
+        return FuzzySystemError(f'{shown_path(self.source)}: {path}: {_one_line(message)}')
 
     def mapping(self, value: Any, path: str, required: Sequence[str],
                 optional: Sequence[str] = ()) -> Mapping[str, Any]:
@@ -100,7 +106,8 @@ class _Checker:
         prefix = f'{path}.' if path else ''
         for key in value:
             if key not in allowed:
-                raise self.fail(f'{prefix}{key}', f'unknown key; allowed: {", ".join(allowed)}')
+                raise self.fail(f'{prefix}{_key(key)}', f'unknown key; allowed: '
+                                                        f'{", ".join(allowed)}')
         for key in required:
             if key not in value:
                 raise self.fail(f'{prefix}{key}', 'is required')
@@ -125,7 +132,7 @@ class _Checker:
         lo = self.number(value[0], f'{path}[0]')
         hi = self.number(value[1], f'{path}[1]')
         if not lo < hi:
-            raise self.fail(path, f'must have lo < hi (got [{lo!r}, {hi!r}])')
+            raise self.fail(path, 'must have lo < hi')
         return lo, hi
 
     def membership(self, value: Any, path: str) -> MembershipFunction:
@@ -141,8 +148,7 @@ class _Checker:
         params = {n: self.number(value[n], f'{path}.{n}') for n in names}
         problem = check_parameters(kind, params)
         if problem is not None:
-            raise self.fail(f'{path}.{problem[0]}', f'{problem[1]} '
-                                                    f'(got {params[problem[0]]!r})')
+            raise self.fail(f'{path}.{problem[0]}', problem[1])
         return make_membership(kind, params)
 
     def variable(self, name: str, value: Any, path: str, output: bool) -> Variable:
@@ -155,7 +161,7 @@ class _Checker:
                                             '{type: ..., parameters}')
         sets = {}
         for set_name, spec in raw_sets.items():
-            set_path = f'{path}.sets.{set_name}'
+            set_path = f'{path}.sets.{_key(set_name)}'
             self.name(set_name, set_path)
             mf = self.membership(spec, set_path)
             pieces = pieces_on(mf, lo, hi)
@@ -163,8 +169,8 @@ class _Checker:
             area = sum(ends[k + 1][0] - ends[k][0] for k in range(0, len(ends), 2))
             peak = max(seg.value(y) for y0, y1, seg in pieces for y in (y0, y1))
             if (output and not area > 0.0) or not peak > 0.0:
-                raise self.fail(set_path, f'must be non-zero somewhere inside the universe '
-                                          f'[{lo!r}, {hi!r}]')
+                raise self.fail(set_path, 'must be non-zero somewhere inside the universe of '
+                                          f'{path}')
             sets[set_name] = mf
         if output and len(sets) > 16:
             raise self.fail(f'{path}.sets', 'at most 16 output sets are supported')
@@ -176,14 +182,13 @@ class _Checker:
         if not isinstance(raw_inputs, Mapping) or not raw_inputs:
             raise self.fail(f'{path}.inputs', 'must be a non-empty mapping input name -> '
                                               '{universe, sets}')
-        inputs = [self.variable(self.name(k, f'{path}.inputs.{k}'), v, f'{path}.inputs.{k}',
-                                False) for k, v in raw_inputs.items()]
+        inputs = [self.variable(self.name(k, f'{path}.inputs.{_key(k)}'), v,
+                                f'{path}.inputs.{k}', False) for k, v in raw_inputs.items()]
         out_raw = self.mapping(value['output'], f'{path}.output', ('name', 'universe', 'sets'),
                                ('unit', 'description'))
         out_name = self.name(out_raw['name'], f'{path}.output.name')
         if out_name in raw_inputs:
-            raise self.fail(f'{path}.output.name', f'must differ from the input names '
-                                                   f'(got {out_name!r})')
+            raise self.fail(f'{path}.output.name', 'must differ from the input names')
         output = self.variable(out_name, out_raw, f'{path}.output', True)
         raw_rules = value['rules']
         if not isinstance(raw_rules, list) or not raw_rules:
@@ -207,24 +212,23 @@ def parse_fuzzy_systems(data: Any, source: str = '<data>') -> dict[str, FuzzySys
     systems = data['systems']
     if not isinstance(systems, Mapping) or not systems:
         raise check.fail('systems', 'must be a non-empty mapping system name -> system')
-    return {check.name(name, f'systems.{name}'): check.system(name, spec, f'systems.{name}')
-            for name, spec in systems.items()}
+    return {check.name(name, f'systems.{_key(name)}'):
+            check.system(name, spec, f'systems.{name}') for name, spec in systems.items()}
 
 
 def load_fuzzy_systems(path: str | os.PathLike[str]) -> dict[str, FuzzySystem]:
-    """Load every system of a fuzzy-system YAML file."""
+    """
+    Load every system of a fuzzy-system YAML file.
+
+    The file is read by :func:`quad_plant.yaml_file.load_yaml_file`: a regular file of at
+    most 256 KiB, nesting and size (aliases expanded) bounded, duplicate keys refused; a
+    problem is a FuzzySystemError that names the file and never quotes it.
+    """
     source = os.fspath(path)
     try:
-        with open(source, encoding='utf-8') as stream:
-            data = yaml.load(stream, Loader=_UniqueKeyLoader)  # noqa: S506 (safe subclass)
-    except OSError as exc:
-        raise FuzzySystemError(f'{source}: <file>: cannot be read ({exc.strerror})') from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, 'problem_mark', None)
-        where = f'line {mark.line + 1} column {mark.column + 1}' if mark else '<file>'
-        problem = getattr(exc, 'problem', None) or str(exc)
-        raise FuzzySystemError(f'{source}: {where}: invalid YAML ({_one_line(problem)})'
-                               ) from None
+        data = load_yaml_file(source, unique_keys=True)
+    except YamlFileError as exc:
+        raise FuzzySystemError(str(exc)) from None
     return parse_fuzzy_systems(data, source)
 
 
