@@ -257,7 +257,7 @@ def test_existing_output_refused(tmp_path: Path, env: dict[str, str]) -> None:
 @pytest.mark.parametrize('args', [[], ['-o', 'x'], ['-o', 'x', '--all', 't'],
                                   ['-o', 'x', '--storage', 'bag1', 't'],
                                   ['-o', 'x', '--duration', '-1', 't'],
-                                  ['--recover', 'x', '-o', 'y']])
+                                  ['--recover', 'x', '--all'], ['--recover', 'x', 't']])
 def test_bad_arguments_one_line(tmp_path: Path, env: dict[str, str], args: list[str]) -> None:
     res = subprocess.run([sys.executable, '-m', 'quad_msgs_util.record_cli', *args],
                          capture_output=True, text=True, env=env, cwd=tmp_path, timeout=60)

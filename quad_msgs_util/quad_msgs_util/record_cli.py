@@ -7,10 +7,18 @@ Examples::
     record -o run1 --all --duration 10 --use-sim-time
     record -o run1 --storage sqlite3 --all
     record --recover run1                            # after the recorder was killed
+    record --recover run1 -o /other/disk/run1        # write the recovered bag elsewhere
 
 SIGINT or SIGTERM stop the recording cleanly (exit code 0): messages already delivered to the
 recorder are still written (``--drain``), the bag is closed and the per-topic counts printed.
 A second signal skips the drain.
+
+A full disk (or any failed write) stops the recording with a one-line error and exit code 1;
+the per-topic counts of what the bag holds are printed and the bag is left for
+``record --recover`` (in place, which needs room for a copy, or ``-o DIR`` on another disk).
+If the clock runs backwards (a rogue ``/clock`` under ``--use-sim-time``) the recorder warns
+once, stamps the messages with the latest time already recorded (see
+:mod:`quad_msgs_util.receive_time`) and reports the counts at the end.
 """
 
 from __future__ import annotations
@@ -22,11 +30,13 @@ import time
 from typing import Any, Sequence
 
 from quad_msgs_util.bag_writer import (
+    BagDiskFullError,
     BagWriter,
     BagWriterError,
     check_new_path,
     DEFAULT_FLUSH_PERIOD,
     recover,
+    recoverable_counts,
     STORAGE_CHOICES,
 )
 
@@ -41,7 +51,8 @@ def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser of ``record``."""
     p = _Parser(prog='record', description='Record ROS 2 topics into a rosbag2 bag.')
     p.add_argument('topics', nargs='*', metavar='TOPIC', help='topics to record')
-    p.add_argument('-o', '--output', help='bag directory to create (must not exist)')
+    p.add_argument('-o', '--output', help='bag directory to create (must not exist); with '
+                   '--recover: write the recovered bag there and leave BAG as it is')
     p.add_argument('--storage', choices=STORAGE_CHOICES, default='mcap',
                    help='storage plugin (default: mcap)')
     p.add_argument('-a', '--all', action='store_true', help='record all (non-hidden) topics')
@@ -67,8 +78,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _check_args(p: argparse.ArgumentParser, a: argparse.Namespace) -> None:
     if a.recover:
-        if a.output or a.topics or a.all:
-            p.error('--recover takes only a bag path')
+        if a.topics or a.all:
+            p.error('--recover takes a bag path (and optionally -o/--output), not topics')
         return
     if not a.output:
         p.error('-o/--output is required')
@@ -94,9 +105,15 @@ def format_counts(counts: dict[str, int]) -> str:
     return '\n'.join(lines)
 
 
-def _recover(path: str, force: bool) -> int:
+def _recover(path: str, force: bool, output: str | None) -> int:
     try:
-        rep = recover(path, force=force)
+        rep = recover(path, force=force, output=output)
+    except BagDiskFullError as err:
+        where = ('nothing was changed; recover into a directory on another disk with '
+                 '-o/--output DIR') if output is None else 'nothing was written'
+        sys.stderr.write(f'record: error: {err}; {where}\n')
+        _print_recoverable(path)
+        return 1
     except BagWriterError as err:
         sys.stderr.write(f'record: error: {err}\n')
         return 1
@@ -105,6 +122,16 @@ def _recover(path: str, force: bool) -> int:
           f'repaired files: {repaired}, dropped {rep.dropped_bytes} bytes of a partial record')
     print(format_counts(rep.counts))
     return 0
+
+
+def _print_recoverable(path: str) -> None:
+    """Print what a bag that could not be recovered here holds (read only)."""
+    try:
+        counts = recoverable_counts(path)
+    except BagWriterError:
+        return
+    print(f'{path} holds {sum(counts.values())} recoverable messages:')
+    print(format_counts(counts), flush=True)
 
 
 class _StopFlag:
@@ -123,6 +150,8 @@ def _spin(node: Any, executor: Any, stop: _StopFlag, drain_limit: float) -> None
 
     while not stop.signals and not node.done.done() and rclpy.ok():
         executor.spin_once(timeout_sec=0.1)
+    if node.error is not None:
+        return  # the bag cannot take more: nothing to drain into
     # drain: messages already delivered to the subscriptions are recorded too
     seen = sum(node.writer.counts.values())
     idle_since = time.monotonic()
@@ -174,21 +203,33 @@ def _record(a: argparse.Namespace, ros_args: Sequence[str]) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (BagWriterError, OSError) as err:
-        sys.stderr.write(f'record: error: {" ".join(str(err).split())}\n')
+        if writer.error is None:  # else said once below
+            sys.stderr.write(f'record: error: {" ".join(str(err).split())}\n')
         rc = 1
     finally:
         # further signals only count (a second one skips the drain): closing is not interrupted
+        clock_note = ''
         if node is not None:
+            clock_note = node.receive_times.summary()
             node.destroy_node()
         try:
             counts = writer.close()
         except BagWriterError as err:
-            sys.stderr.write(f'record: error: {err}\n')
-            counts, rc = writer.counts, 1
+            writer.error = writer.error or err
+        if writer.error is not None:
+            sys.stderr.write(
+                f'record: error: {writer.error}; recording stopped, the bag is left for '
+                f'`record --recover {a.output}` (-o DIR to write it to another disk)\n')
+            counts, rc = writer.written_counts, 1
         rclpy.try_shutdown()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-    print(f'closed {a.output}: {sum(counts.values())} messages')
+    if clock_note:
+        print(f'warning: {clock_note}')
+    if writer.error is not None:
+        print(f'stopped {a.output}: {sum(counts.values())} messages written to the bag')
+    else:
+        print(f'closed {a.output}: {sum(counts.values())} messages')
     print(format_counts(counts), flush=True)
     return rc
 
@@ -205,7 +246,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     a = p.parse_args(args)
     _check_args(p, a)
     if a.recover:
-        return _recover(a.recover, a.force)
+        return _recover(a.recover, a.force, a.output)
     return _record(a, full)
 
 

@@ -5,6 +5,11 @@ Topics are discovered periodically, so publishers that start late are picked up.
 subscribed once, with QoS adapted to the publishers seen at that moment (see
 :mod:`quad_msgs_util.recording_qos`), and recorded with the receive time on the node clock
 (simulated time under ``use_sim_time``), as rosbag2 does; header stamps stay inside the data.
+Receive times never go backwards (:mod:`quad_msgs_util.receive_time`): a rogue ``/clock``
+that runs back is warned about once and counted, and cannot stretch the bag's duration.
+
+A failed bag write (a full disk) ends the recording: :attr:`RecorderNode.error` holds the
+one-line reason, ``done`` completes, and no callback raises into the executor.
 """
 
 from __future__ import annotations
@@ -13,6 +18,7 @@ import importlib
 from typing import Any, Callable, Sequence
 
 from quad_msgs_util.bag_writer import BagWriter, BagWriterError
+from quad_msgs_util.receive_time import ReceiveTimes
 from quad_msgs_util.recording_qos import (
     is_compatible,
     qos_from_policies,
@@ -89,10 +95,13 @@ class RecorderNode(Node):
         self.subscription_qos: dict[str, SubscriptionQos] = {}
         self._subs: dict[str, Any] = {}
         self._warned: set[str] = set()
+        self.receive_times = ReceiveTimes()
+        self._clock_warned = False
+        self.error: BagWriterError | None = None
         self.done = Future()
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(discovery_period, self.discover, clock=steady)
-        self.create_timer(min(0.1, writer.flush_period / 2), writer.flush_if_due, clock=steady)
+        self.create_timer(min(0.1, writer.flush_period / 2), self._flush_if_due, clock=steady)
         if duration is not None:
             self._stop_timer = self.create_timer(duration, self._stop, clock=steady)
         self.discover()
@@ -107,6 +116,20 @@ class RecorderNode(Node):
         if not self.done.done():
             self.done.set_result(True)
 
+    def _writer_failed(self, err: BagWriterError) -> None:
+        """Stop recording after a failed bag write (logged once by the caller of spin)."""
+        if self.error is None:
+            self.error = err
+        self._stop()
+
+    def _flush_if_due(self) -> None:
+        if self.error is not None:
+            return
+        try:
+            self.writer.flush_if_due()
+        except BagWriterError as err:
+            self._writer_failed(err)
+
     def _warn_once(self, text: str) -> None:
         if text not in self._warned:
             self._warned.add(text)
@@ -114,6 +137,8 @@ class RecorderNode(Node):
 
     def discover(self) -> None:
         """Subscribe to new matching topics; warn about publishers that cannot be reached."""
+        if self.error is not None:
+            return
         graph = self.get_topic_names_and_types()
         new, warnings = select_topics(graph, self.wanted, set(self._subs), self.include_hidden)
         for text in warnings:
@@ -136,6 +161,9 @@ class RecorderNode(Node):
             cls = message_class(msgtype)
             conn = self.writer.add_topic(name, msgtype, offers)
         except (ImportError, AttributeError, ValueError, BagWriterError) as err:
+            if self.writer.error is not None:
+                self._writer_failed(self.writer.error)
+                return
             self._warn_once(f'cannot record {name} ({msgtype}): {err}')
             self._subs[name] = None
             return
@@ -149,10 +177,29 @@ class RecorderNode(Node):
     def _make_callback(self, conn: Any) -> Callable[[bytes], None]:
         write = self.writer.write
         clock = self.get_clock()
+        times = self.receive_times
 
         def callback(data: bytes) -> None:
-            write(conn, clock.now().nanoseconds, data)
+            if self.error is not None:
+                return
+            t_ns = times.stamp(clock.now().nanoseconds)
+            if times.backward_jumps and not self._clock_warned:
+                self._warn_clock()
+            try:
+                write(conn, t_ns, data)
+            except BagWriterError as err:
+                self._writer_failed(err)
         return callback
+
+    def _warn_clock(self) -> None:
+        """Warn (once) that the clock went backwards and what the messages are stamped with."""
+        self._clock_warned = True
+        held, to_ns = self.receive_times.first_jump
+        source = '/clock' if self.get_parameter('use_sim_time').value else 'the clock'
+        self.get_logger().warning(
+            f'{source} went backwards by {(held - to_ns) * 1e-9:.3f} s (to {to_ns * 1e-9:.3f} s): '
+            f'messages get the latest recorded time ({held * 1e-9:.3f} s) until it passes that '
+            'again (counted; warned once)')
 
     @property
     def recorded_topics(self) -> list[str]:
