@@ -9,7 +9,7 @@ state, ideal supply, healthy motors, still air). Example::
       imu: {gyroscope_noise_density: 1.7e-4, gyroscope_random_walk: 1.9e-5,
             accelerometer_noise_density: 2.0e-3, accelerometer_random_walk: 3.0e-3,
             update_rate: 500.0, delay: 0.002}
-      orientation: {estimator: mahony, kp: 2.0, ki: 0.25}
+      orientation: {estimator: mahony, kp: 2.0, ki: 1.0}
       battery: {enabled: true, capacity: 2.2, internal_resistance: 0.045}
       faults:
         - {kind: propeller, motor: 2, start: 5.0, end: 10.0, thrust_scale: 0.8, drag_scale: 1.0}

@@ -19,6 +19,11 @@ In free flight the accelerometer reads thrust, not gravity, so the filter would 
 thrust axis: :class:`OrientationConfig` is refused for ``free_flight`` by
 :meth:`quad_plant.realism.config.RealismConfig.check_plant_mode`.
 
+Each update predicts with the gyroscope (plus the bias correction) and then corrects with the
+accelerometer of the same instant, ``e = a x (R^T e_z)``, turning by ``kp e dt`` and
+integrating ``ki e dt`` into the bias correction; with an exact gyroscope the prediction is the
+truth and the estimate tracks it exactly (a test checks it).
+
 Yaw is not observed without a magnetometer: the estimated yaw integrates the gyroscope and drifts
 with its z bias. The estimate starts at the true initial attitude (a vehicle aligned before take
 off).
@@ -47,8 +52,9 @@ class OrientationConfig:
     estimator: str = 'exact'
     #: Proportional gain [rad/s per unit of direction error]: the tilt crossover frequency.
     kp: float = 2.0
-    #: Integral gain [rad/s^2]: the bias estimate's bandwidth (sqrt(ki) rad/s).
-    ki: float = 0.25
+    #: Integral gain [rad/s^2]. The tilt error obeys s^2 + kp s + ki: kp = 2, ki = 1 is
+    #: critically damped at 1 rad/s (bias learnt in ~5 s).
+    ki: float = 1.0
 
     def __post_init__(self) -> None:
         """Check every field (one-line error naming the key)."""
@@ -131,14 +137,18 @@ class MahonyFilter:
         accel = np.asarray(accel, dtype=float)
         if dt <= 0.0:
             return self.orientation
+        # Predict with the (bias-corrected) gyro, then correct with the accelerometer of the
+        # same instant: with an exact gyro the prediction is the truth and the error is zero.
+        predicted = quaternion_multiply(
+            self.orientation, quaternion_from_rotation_vector((gyro + self.bias_correction) * dt))
         norm = np.linalg.norm(accel, axis=-1, keepdims=True)
         usable = norm > MIN_SPECIFIC_FORCE
         direction = np.where(usable, accel / np.where(usable, norm, 1.0), 0.0)
-        error = np.cross(direction, gravity_direction_in_body(self.orientation))
+        error = np.cross(direction, gravity_direction_in_body(predicted))
         if self.config.ki > 0.0:
             self.bias_correction = self.bias_correction + self.config.ki * error * dt
-        omega = gyro + self.config.kp * error + self.bias_correction
-        q = quaternion_multiply(self.orientation, quaternion_from_rotation_vector(omega * dt))
+        q = quaternion_multiply(predicted,
+                                quaternion_from_rotation_vector(self.config.kp * error * dt))
         self.orientation = q / np.linalg.norm(q, axis=-1, keepdims=True)
         return self.orientation
 
