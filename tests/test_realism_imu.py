@@ -1,4 +1,4 @@
-"""IMU error model, delay line and Allan deviation (quad_plant.realism.imu, .delay; analysis.allan)."""
+"""IMU error model, delay line and Allan deviation (realism.imu, realism.delay, analysis.allan)."""
 
 import math
 

@@ -20,7 +20,7 @@ MAHONY = OrientationConfig(estimator='mahony')
 
 
 def stand_specific_force(q):
-    """What the accelerometer reads on the stand: R^T (0, 0, g)."""
+    """Return what the accelerometer reads on the stand: R^T (0, 0, g)."""
     return G * gravity_direction_in_body(np.asarray(q, dtype=float))
 
 
@@ -109,7 +109,10 @@ def test_without_integral_gain_a_gyro_bias_leaves_a_tilt_error_of_bias_over_kp()
     mahony = MahonyFilter(OrientationConfig(estimator='mahony', kp=2.0, ki=0.0), truth)
     for _ in range(1000):
         mahony.update(bias, stand_specific_force(truth), 0.01)
-    assert tilt_error_angle(mahony.orientation, truth)[0] == pytest.approx(0.02 / 2.0, rel=0.01)
+    # Continuous filter: bias / kp. The discrete predict-correct step settles at
+    # (e + b dt)(1 - kp dt) = e, i.e. e = b / kp (1 - kp dt).
+    expected = 0.02 / 2.0 * (1.0 - 2.0 * 0.01)
+    assert tilt_error_angle(mahony.orientation, truth)[0] == pytest.approx(expected, rel=1e-4)
 
 
 def test_batched_filter_equals_scalar_filters():
