@@ -1,4 +1,4 @@
-"""BagWriter: format, offered QoS, refusal of existing paths, SIGKILL recovery."""
+"""BagWriter: rosbag2's layout, offered QoS, refusal of existing paths, SIGKILL and full disk."""
 
 from __future__ import annotations
 
@@ -11,13 +11,16 @@ import sys
 import threading
 import time
 
+from mcap_checks import assert_chunks_hold_messages, assert_rosbag2_layout
 import pytest
 from quad_msgs_util.bag_writer import (
+    BagDiskFullError,
     BagWriter,
     BagWriterError,
     jazzy_typestore,
     offered_qos,
     recover,
+    recoverable_counts,
 )
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import QosDurability, QosReliability
@@ -98,6 +101,56 @@ def test_mcap_independent_reader(tmp_path: Path) -> None:
         values = [int.from_bytes(m.data[4:8], 'little')
                   for _, ch, m in reader.iter_messages(topics=['/a'])]
     assert values == list(range(100))
+
+
+def test_no_chunk_without_messages(tmp_path: Path) -> None:
+    """Flush periods without messages and topics that never publish leave no empty chunk."""
+    bag = tmp_path / 'bag'
+    with BagWriter(bag, flush_period=0.001) as w:
+        a = w.add_topic('/a', 'std_msgs/msg/UInt32', [offered_qos()])
+        w.add_topic('/never', 'sensor_msgs/msg/Imu', [offered_qos()])
+        for _ in range(3):  # flush periods before the first message
+            time.sleep(0.002)
+            w.flush_if_due()
+        w.flush()
+        for i in range(30):
+            w.write(a, 5_000 + i, _uint32(i))
+            if i % 10 == 9:
+                time.sleep(0.002)
+                w.flush_if_due()
+                w.add_topic(f'/late{i}', 'std_msgs/msg/UInt32', [offered_qos()])
+                w.flush()  # a flush with only a new channel pending
+    summary = assert_chunks_hold_messages(bag / 'bag.mcap')
+    assert len(summary.chunk_indexes) >= 3
+    assert {c.topic for c in summary.channels.values()} >= {'/a', '/never', '/late29'}
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_metadata_as_jazzy_rosbag2_writes_it(tmp_path: Path, storage: str) -> None:
+    bag = tmp_path / 'bag'
+    _write_simple(bag, storage)
+    meta = YAML(typ='safe').load((bag / 'metadata.yaml').read_text())
+    assert meta['rosbag2_bagfile_information']['ros_distro'] == 'jazzy'
+    if storage == 'mcap':
+        summary = assert_rosbag2_layout(bag / 'bag.mcap')
+        hashes = {c.topic: c.metadata['topic_type_hash'] for c in summary.channels.values()}
+        assert hashes == {'/a': TS.hash_rihs01('std_msgs/msg/UInt32'),
+                          '/b': TS.hash_rihs01('std_msgs/msg/UInt32')}
+        assert len(summary.schemas) == 1  # one schema per type, as rosbag2
+        return
+    import sqlite3
+    conn = sqlite3.connect(bag / 'bag.db3')
+    try:
+        assert conn.execute('SELECT schema_version, ros_distro FROM schema').fetchall() == [
+            (4, 'jazzy')]
+        (stored,), = conn.execute('SELECT metadata FROM metadata').fetchall()
+        assert YAML(typ='safe').load(stored)['ros_distro'] == 'jazzy'
+        defs = conn.execute('SELECT topic_type, encoding, type_description_hash '
+                            'FROM message_definitions').fetchall()
+        assert defs == [('std_msgs/msg/UInt32', 'ros2msg',
+                         TS.hash_rihs01('std_msgs/msg/UInt32'))]
+    finally:
+        conn.close()
 
 
 @pytest.mark.parametrize('existing', ['dir', 'file'])
@@ -198,6 +251,8 @@ def test_sigkill_then_recover(tmp_path: Path, storage: str) -> None:
             reader = mcap_reader.make_reader(f)
             assert reader.get_summary().statistics.message_count == rep.message_count
             assert sum(1 for _ in reader.iter_messages()) == rep.message_count
+        assert_chunks_hold_messages(next(bag.glob('*.mcap')))
+        assert_rosbag2_layout(next(bag.glob('*.mcap')))
     # a second recover refuses (the bag is complete now) unless forced
     with pytest.raises(BagWriterError):
         recover(bag)
@@ -247,3 +302,59 @@ def test_recover_cli(tmp_path: Path) -> None:
     shutil.rmtree(bag)
     res = subprocess.run(cmd, capture_output=True, text=True, env=_env(), timeout=60)
     assert res.returncode == 1 and 'does not exist' in res.stderr
+
+
+# -- a full disk --------------------------------------------------------------------------------
+def _fill(bag: Path, storage: str, payload: int) -> tuple[BagWriter, BagWriterError, int]:
+    """Write 8 KiB messages on two topics until the disk is full; return writer, error, n."""
+    w = BagWriter(bag, storage, flush_period=1e9)
+    conns = [w.add_topic(t, 'std_msgs/msg/UInt8MultiArray', [offered_qos()])
+             for t in ('/big', '/other')]
+    w.add_topic('/silent', 'std_msgs/msg/UInt32', [offered_qos()])
+    pad = bytes(payload)
+    for i in range(10_000):
+        try:
+            # UInt8MultiArray: empty layout (dim length 0, data_offset 0), data of i then pad
+            data = (b'\x00\x01\x00\x00' + b'\x00' * 8 + (4 + len(pad)).to_bytes(4, 'little')
+                    + i.to_bytes(4, 'little') + pad)
+            w.write(conns[i % 2], 1_000_000 + i, data)
+            if i % 25 == 24 and storage == 'sqlite3':
+                w.flush()
+        except BagWriterError as err:
+            return w, err, i
+    raise AssertionError('the disk never filled up')
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_full_disk_exact_counts_and_recovery_elsewhere(tmp_path: Path, storage: str) -> None:
+    from small_disk import small_disk
+
+    with small_disk(tmp_path / 'disk', 2048) as disk:
+        bag = disk / 'bag'
+        w, err, attempted = _fill(bag, storage, 8192)
+        assert isinstance(err, BagDiskFullError), err
+        assert '\n' not in str(err) and str(bag) in str(err)
+        written = w.written_counts
+        assert 0 < sum(written.values()) < attempted
+        with pytest.raises(BagWriterError):  # stopped: no more writes
+            w.write('/big', 1, b'\x00\x01\x00\x00')
+        assert w.close() == written  # closing a failed writer writes nothing and says so
+        assert not (bag / 'metadata.yaml').exists()
+        assert recoverable_counts(bag) == {t: n for t, n in written.items() if n}
+        before = {p.name: p.read_bytes() for p in bag.iterdir()}
+        if storage == 'mcap':
+            # in place needs room for a copy: refused in one line, the bag untouched
+            with pytest.raises(BagDiskFullError) as full:
+                recover(bag)
+            assert '\n' not in str(full.value)
+            assert {p.name: p.read_bytes() for p in bag.iterdir()} == before
+        out = tmp_path / 'recovered'
+        rep = recover(bag, output=out)
+        assert rep.path == out and rep.counts == {t: n for t, n in written.items() if n}
+    with AnyReader([out]) as r:
+        assert {c.topic for c in r.connections} == {'/big', '/other', '/silent'}
+        ids = [int.from_bytes(raw[16:20], 'little') for _, _, raw in r.messages()]
+    assert ids == list(range(sum(written.values())))  # a gap-free prefix
+    if storage == 'mcap':
+        assert_chunks_hold_messages(out / 'bag.mcap')
+        assert_rosbag2_layout(out / 'bag.mcap')

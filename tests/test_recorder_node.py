@@ -11,8 +11,10 @@ import sys
 import time
 from typing import Any, Iterator, Sequence
 
+from mcap_checks import assert_chunks_hold_messages, assert_rosbag2_layout
 import pytest
 from quad_msgs_util.bag_writer import offered_qos
+from quad_msgs_util.receive_time import ReceiveTimes
 from quad_msgs_util.recording_qos import (
     is_compatible,
     qos_from_policies,
@@ -58,6 +60,15 @@ def test_topic_selection() -> None:
     assert resolve_name('imu', '/quad1') == '/quad1/imu'
     assert resolve_name('/clock', '/q') == '/clock'
     assert is_hidden('/a/_b') and not is_hidden('/a/b')
+
+
+def test_receive_times_never_go_backwards() -> None:
+    times = ReceiveTimes()
+    got = [times.stamp(t) for t in (10, 20, 5, 7, 20, 25, 0, 30)]
+    assert got == [10, 20, 20, 20, 20, 25, 25, 30]
+    assert times.backward_jumps == 2 and times.held_messages == 3
+    assert times.largest_jump_ns == 25 and times.first_jump == (20, 5)
+    assert 'backwards 2 time(s)' in times.summary() and ReceiveTimes().summary() == ''
 
 
 # -- subprocess helpers --------------------------------------------------------------------------
@@ -148,9 +159,11 @@ def test_record_sigint_exact_counts(tmp_path: Path, env: dict[str, str]) -> None
     with ros_node(env, 'test_pub') as node:
         qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
         pubs = [node.create_publisher(UInt32, t, qos) for t in topics]
-        proc = _record(env, ['-o', str(bag), *topics])
+        silent = node.create_publisher(UInt32, 'silent', qos)  # never publishes
+        proc = _record(env, ['-o', str(bag), '--flush-period', '0.05', *topics, 'silent'])
         try:
-            _wait_matched(node, pubs)
+            _wait_matched(node, [*pubs, silent])
+            time.sleep(0.3)  # flush periods without any message
             _publish_at(pubs, [UInt32() for _ in pubs], n, 1000.0)
             for p in pubs:
                 assert p.wait_for_all_acked(Duration(seconds=10))
@@ -166,6 +179,9 @@ def test_record_sigint_exact_counts(tmp_path: Path, env: dict[str, str]) -> None
         assert q and q[0].reliability == QosReliability.RELIABLE
     for t in topics:
         assert f'/{t}' in out and str(n) in out
+    assert '/silent' in conns and conns['/silent'].msgcount == 0
+    assert_chunks_hold_messages(bag / 'rec.mcap')
+    assert_rosbag2_layout(bag / 'rec.mcap')
 
 
 @pytest.mark.integration
@@ -211,7 +227,7 @@ def test_record_all_late_publisher_sigterm_sqlite(tmp_path: Path,
 
 @pytest.mark.integration
 def test_record_sim_time_and_duration(tmp_path: Path, env: dict[str, str]) -> None:
-    """--use-sim-time stamps with /clock; --duration ends the recording by itself."""
+    """--use-sim-time stamps with /clock, held when a rogue /clock goes back; --duration ends."""
     from builtin_interfaces.msg import Time
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
@@ -220,6 +236,7 @@ def test_record_sim_time_and_duration(tmp_path: Path, env: dict[str, str]) -> No
     bag = tmp_path / 'sim'
     with ros_node(env, 'sim_pub') as node:
         clock = node.create_publisher(Clock, '/clock', 10)
+        rogue = node.create_publisher(Clock, '/clock', 10)
         pub = node.create_publisher(UInt32, 'simmed', QoSProfile(
             depth=100, reliability=ReliabilityPolicy.RELIABLE))
         proc = _record(env, ['-o', str(bag), '--use-sim-time', '--duration', '8', 'simmed'])
@@ -228,8 +245,11 @@ def test_record_sim_time_and_duration(tmp_path: Path, env: dict[str, str]) -> No
             for i in range(100):
                 clock.publish(Clock(clock=Time(sec=1000, nanosec=i * 10_000_000)))
                 time.sleep(0.002)
+                if i in (30, 60):  # a rogue /clock: back to 0 s, twice
+                    rogue.publish(Clock(clock=Time(sec=0, nanosec=0)))
+                    time.sleep(0.002)
                 pub.publish(UInt32(data=i))
-                time.sleep(0.008)
+                time.sleep(0.006)
             rc, out, err = _finish(proc, None, timeout=30)
         finally:
             if proc.poll() is None:
@@ -238,9 +258,16 @@ def test_record_sim_time_and_duration(tmp_path: Path, env: dict[str, str]) -> No
     assert 'Traceback' not in err
     with AnyReader([bag]) as r:
         stamps = [t for _, t, _ in r.messages()]
+        duration = r.duration
     assert len(stamps) == 100
-    # all but possibly the very first message carry a /clock time of 1000.xx s
+    # all but possibly the very first message carry a /clock time of 1000.xx s, also those
+    # received while the rogue /clock said 0 s (they keep the latest recorded time)
     assert sum(1000e9 <= t < 1001e9 for t in stamps) >= 98
+    assert stamps == sorted(stamps)
+    if stamps[0] >= 1000e9:
+        assert duration < 1.5e9
+    assert err.count('/clock went backwards') == 1, err  # warned once
+    assert 'the clock went backwards 2 time(s)' in out, out
 
 
 def test_existing_output_refused(tmp_path: Path, env: dict[str, str]) -> None:
@@ -293,3 +320,49 @@ def test_recorder_sigkill_then_recover(tmp_path: Path, env: dict[str, str]) -> N
     for topic in ('/k1', '/k2'):
         ids = values[topic]
         assert ids == list(range(len(ids))) and len(ids) >= safe, (topic, len(ids), safe)
+
+
+@pytest.mark.integration
+def test_record_full_disk_one_line_then_recover_elsewhere(tmp_path: Path,
+                                                          env: dict[str, str]) -> None:
+    """A full disk stops the recorder in one line with the counts; --recover -o saves the bag."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from small_disk import small_disk
+    from std_msgs.msg import UInt8MultiArray
+
+    with small_disk(tmp_path / 'disk', 2048) as disk:
+        bag = disk / 'full'
+        with ros_node(env, 'fill_pub') as node:
+            pub = node.create_publisher(UInt8MultiArray, 'fill', QoSProfile(
+                depth=100, reliability=ReliabilityPolicy.RELIABLE))
+            proc = _record(env, ['-o', str(bag), 'fill'])
+            try:
+                _wait_matched(node, [pub])
+                msg = UInt8MultiArray(data=bytes(16_384))
+                deadline = time.monotonic() + 30
+                while proc.poll() is None and time.monotonic() < deadline:
+                    pub.publish(msg)
+                    time.sleep(0.002)
+                rc, out, err = _finish(proc, None)
+            finally:
+                if proc.poll() is None:
+                    _finish(proc)
+        assert rc == 1, (out, err)
+        errors = [line for line in err.splitlines() if not line.startswith('[INFO]')]
+        assert 'Traceback' not in err and len(errors) == 1, err  # the node's log is INFO
+        assert errors[0].startswith('record: error: cannot write ')
+        assert 'No space left on device' in errors[0] and '--recover' in errors[0]
+        written = int(out.split('stopped ')[1].split(': ')[1].split()[0])
+        assert written > 0 and f'/fill  {written:>9d}' in out, out
+        assert not (bag / 'metadata.yaml').exists()
+        cli = [sys.executable, '-m', 'quad_msgs_util.record_cli', '--recover', str(bag)]
+        res = subprocess.run(cli, capture_output=True, text=True, env=env, timeout=60)
+        assert res.returncode == 1 and 'Traceback' not in res.stderr
+        assert len(res.stderr.strip().splitlines()) == 1 and '--output' in res.stderr
+        assert f'holds {written} recoverable messages' in res.stdout, res.stdout
+        res = subprocess.run([*cli, '-o', str(tmp_path / 'saved')], capture_output=True,
+                             text=True, env=env, timeout=60)
+        assert res.returncode == 0, res.stderr
+    counts, _, _ = _bag_counts(tmp_path / 'saved')
+    assert counts == {'/fill': written}
+    assert_chunks_hold_messages(tmp_path / 'saved' / 'full.mcap')
