@@ -5,17 +5,20 @@ In-process (the nodes are built in this process, in a private rclpy Context on t
 ROS_DOMAIN_ID, and never spun: the tests call the subscriber callbacks and timers directly and
 capture what each publisher is given):
 
-- property-based (hypothesis, 200 examples per callback): plant ``motor_command`` and
-  controller ``imu`` / ``attitude_setpoint`` / ``attitude_trajectory`` get random and extreme
+- property-based (hypothesis, 200 examples per callback): controller ``imu`` /
+  ``attitude_setpoint`` / ``attitude_trajectory`` get random and extreme
   messages (NaN, Inf, huge, subnormal, empty and odd-length arrays, random and duplicate
   names, random stamps); nothing raises, every number published is finite, a bad message is
   counted under its kind with its reason in ``last_error``, and the controller still answers a
   good IMU message with a finite command afterwards;
 - each kind of bad input once, deterministically: its counter in /diagnostics, its reason in
   ``last_error`` and one throttled log line per kind;
-- the failsafe (hover and off) and the stale-state detection, both recovering on their own;
+- the stale-state detection, recovering on its own;
 - run-time parameter changes: unknown law, negative or NaN gains, malformed or missing
-  ``fuzzy_file`` (the loaded one is kept), read-only ``vehicle_file``, bad failsafe name.
+  ``fuzzy_file`` (the loaded one is kept), read-only ``vehicle_file``.
+
+The plant's motor commands, failsafe and parameters are unit-tested without ROS in
+tests/test_plant_supervisor.py, with a smoke test of each node path in tests/test_plant_node.py.
 
 As processes: every bad start-up parameter is one line on stderr starting ``error: parameter``,
 exit code 2, no traceback.
@@ -63,36 +66,6 @@ def float_lists(max_size: int = 8) -> Any:
 
 def _stamp(message: Any, stamp: tuple[int, int]) -> None:
     message.header.stamp.sec, message.header.stamp.nanosec = stamp
-
-
-@st.composite
-def motor_commands(draw: Any) -> Any:
-    """Random rotor JointStates: valid ones, permuted names, wrong names/lengths, NaN."""
-    from sensor_msgs.msg import JointState
-    message = JointState()
-    _stamp(message, draw(stamps))
-    kind = draw(st.sampled_from(['valid', 'permuted', 'random']))
-    if kind == 'valid':
-        message.effort = draw(st.lists(numbers, min_size=4, max_size=4))
-    elif kind == 'permuted':
-        message.name = draw(st.permutations(ROTORS))
-        message.effort = draw(st.lists(numbers, min_size=4, max_size=4))
-    else:
-        message.name = draw(st.lists(names, max_size=6))
-        message.effort = draw(float_lists(6))
-    message.velocity = draw(float_lists(6))
-    message.position = draw(float_lists(3))
-    return message
-
-
-def command_is_valid(message: Any) -> bool:
-    """Tell whether the plant may apply this command (an oracle independent of the node)."""
-    names, efforts = list(message.name), list(message.effort)
-    if names:
-        shape = sorted(names) == sorted(ROTORS) and len(efforts) == len(names)
-    else:
-        shape = len(efforts) == 4
-    return shape and all(math.isfinite(v) for v in efforts)
 
 
 def unit_quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, ...]:
@@ -326,51 +299,12 @@ def good_command(voltage: float = 6.0) -> Any:
     return message
 
 
-# -- property-based: nothing raises, nothing non-finite goes out --------------------------------
-@pytest.mark.integration
-def test_plant_motor_command_property(ros_domain_id: int) -> None:
-    with private_context(ros_domain_id) as context:
-        node = plant_node(context)
-        capture = Capture(node)
-        outcomes = {'applied': 0, 'rejected': 0}
-        try:
-            @PROPERTY
-            @given(message=motor_commands())
-            def check(message: Any) -> None:
-                received, bad = node.commands_received, node.bad_commands
-                node._on_command_raw(serialize_message(message))  # what the subscription gets
-                outcomes['applied' if command_is_valid(message) else 'rejected'] += 1
-                if command_is_valid(message):
-                    assert node.commands_received == received + 1, message
-                    motor = node.vehicle.motor
-                    assert all(motor.voltage_min <= v <= motor.voltage_max
-                               for v in node.voltages)
-                else:
-                    assert node.bad_commands == bad + 1, message
-                    assert node.last_error.startswith('rejected motor command ('), \
-                        node.last_error
-                node._realtime_tick()
-                node._publish_diagnostics()
-                published = capture.take()
-                assert_all_finite(published, message)
-                assert any(t.endswith('imu') for t, _ in published)
-            check()
-            print(f'motor_command: {outcomes}')
-            # both paths exercised
-            assert min(outcomes.values()) >= max(2, EXAMPLES // 50), outcomes
-            values = diagnostic_values(_diagnostics_now(node, capture))
-            total = sum(int(values[f'rejected_{k}']) for k in
-                        ('unknown_name', 'names', 'length', 'non_finite'))
-            assert total == node.bad_commands == int(values['bad_commands']) > 0
-        finally:
-            node.destroy_node()
-
-
 def _diagnostics_now(node: Any, capture: Capture) -> list[tuple[str, Any]]:
     node._publish_diagnostics()
     return capture.take()
 
 
+# -- property-based: nothing raises, nothing non-finite goes out --------------------------------
 @pytest.mark.integration
 def test_controller_callbacks_property(ros_domain_id: int) -> None:
     """imu, attitude_setpoint and attitude_trajectory: 200 random messages each."""
@@ -427,42 +361,6 @@ def test_controller_callbacks_property(ros_domain_id: int) -> None:
 
 
 # -- each kind of bad input, deterministically ---------------------------------------------------
-@pytest.mark.integration
-def test_plant_bad_commands_are_counted_per_kind(ros_domain_id: int) -> None:
-    from sensor_msgs.msg import JointState
-    cases = {
-        'unknown_name': (['rotor_1', 'rotor_2', 'rotor_3', 'propeller'], [6.0] * 4),
-        'names': (['rotor_1', 'rotor_1', 'rotor_3', 'rotor_4'], [6.0] * 4),
-        'length': ([], [6.0, 6.0, 6.0]),
-        'non_finite': ([], [6.0, math.nan, 6.0, math.inf]),
-    }
-    with private_context(ros_domain_id) as context:
-        node = plant_node(context)
-        capture = Capture(node)
-        log = LogCapture()
-        node.get_logger = lambda: log
-        try:
-            node._on_command(good_command(7.0))
-            for kind, (joint_names, efforts) in cases.items():
-                message = JointState(name=joint_names, effort=efforts)
-                for _ in range(50):  # a flood of one kind: one log line (throttled)
-                    node._on_command(message)
-                assert node.rejected[kind] == 50
-                assert node.last_error.startswith(f'rejected motor command ({kind})')
-                assert len(log.find(f'({kind})')) == 1, log.lines
-            assert node.voltages == [7.0] * 4, 'a bad command replaced the good one'
-            node._on_command(good_command(1e9))  # finite but beyond the supply: clamped
-            assert node.voltages == [node.vehicle.motor.voltage_max] * 4
-            values = diagnostic_values(_diagnostics_now(node, capture))
-            for kind in cases:
-                assert values[f'rejected_{kind}'] == '50', values
-            assert values['bad_commands'] == '200' and values['clamped_commands'] == '1'
-            assert 'clamped' in values['last_error']
-            print('plant last_error:', values['last_error'])
-        finally:
-            node.destroy_node()
-
-
 @pytest.mark.integration
 def test_controller_bad_inputs_are_counted_per_kind(ros_domain_id: int) -> None:
     from builtin_interfaces.msg import Duration
@@ -544,44 +442,6 @@ def test_controller_bad_inputs_are_counted_per_kind(ros_domain_id: int) -> None:
 
 # -- failsafe and stale state, in-process --------------------------------------------------------
 @pytest.mark.integration
-@pytest.mark.parametrize('failsafe', ['hover', 'off'])
-def test_plant_failsafe_and_recovery(ros_domain_id: int, failsafe: str) -> None:
-    with private_context(ros_domain_id) as context:
-        node = plant_node(context, failsafe=failsafe, command_timeout=0.05)
-        capture = Capture(node)
-        try:
-            node._on_command(good_command(7.0))
-            for _ in range(2):  # the first tick only sets the time origin
-                node._realtime_tick()
-                time.sleep(0.005)
-            assert not node.failsafe_active
-            assert list(capture.on('rotor_speeds')[-1].effort) == [7.0] * 4
-            capture.take()
-            time.sleep(0.08)  # commands go stale
-            node._realtime_tick()
-            published = capture.take()
-            expected = (node.sim.hover_voltage if failsafe == 'hover'
-                        else node.vehicle.motor.voltage_min)
-            values = diagnostic_values(published)  # published at once, not at the next second
-            assert values['level'] == 1 and values['failsafe'] == 'true', values
-            assert values['message'] == f'failsafe {failsafe}: motor commands stale'
-            assert values['failsafe_entries'] == '1'
-            node._realtime_tick()
-            rotor = [m for t, m in capture.take() if t.endswith('rotor_speeds')][-1]
-            assert list(rotor.effort) == [expected] * 4
-            node._on_command(good_command(6.5))  # commands are back
-            time.sleep(0.005)
-            node._realtime_tick()
-            published = capture.take()
-            values = diagnostic_values(published)
-            assert values['level'] == 0 and values['failsafe'] == 'false', values
-            rotor = [m for t, m in published if t.endswith('rotor_speeds')][-1]
-            assert list(rotor.effort) == [6.5] * 4
-        finally:
-            node.destroy_node()
-
-
-@pytest.mark.integration
 def test_controller_stale_state_and_recovery(ros_domain_id: int) -> None:
     with private_context(ros_domain_id) as context:
         node = controller_node(context, state_timeout=0.05)
@@ -660,23 +520,6 @@ def test_controller_runtime_parameters_rejected_old_kept(ros_domain_id: int, tmp
             assert node.controller.law_name == 'fuzzy'
             assert_all_finite(capture.take(), 'blend_time 0 mid-blend')
             assert node.updates == 2
-        finally:
-            node.destroy_node()
-
-
-@pytest.mark.integration
-def test_plant_runtime_parameters_rejected_old_kept(ros_domain_id: int) -> None:
-    with private_context(ros_domain_id) as context:
-        node = plant_node(context)
-        try:
-            for values in ({'failsafe': 'parachute'}, {'command_timeout': math.nan},
-                           {'command_timeout': -1.0}, {'publish_rate': 100.0},
-                           {'vehicle_file': '/tmp/other.yaml'}):
-                result = _set(node, **values)
-                print(f'{values}: {result.reason}')
-                assert not result.successful and result.reason, values
-            assert node.failsafe == 'hover' and node.command_timeout == 0.1
-            assert _set(node, failsafe='off').successful and node.failsafe == 'off'
         finally:
             node.destroy_node()
 
@@ -797,7 +640,9 @@ def test_bytes_that_are_no_message_are_rejected_as_malformed(ros_domain_id: int)
         # Exactly one message each (rclpy's serialize_message may add trailing bytes).
         good_state = ImuEncoder('base_link').encode(10**12, (0.0, 0.0, 0.0, 1.0),
                                                     (0.0, 0.0, 0.0), (0.0, 0.0, 9.81))
-        good_cmd = JointStateEncoder(ROTORS).encode(10**12, [0.0] * 4, [6.5] * 4)
+        # Stamped now: the plant ignores a command older than command_timeout.
+        good_cmd = JointStateEncoder(ROTORS).encode(plant.get_clock().now().nanoseconds,
+                                                    [0.0] * 4, [6.5] * 4)
         try:
             garbage = [b'', b'\x00', bytes(rng.randrange(256) for _ in range(200))]
             for data in garbage + [good_state[:n] for n in range(0, len(good_state), 3)]:
@@ -805,8 +650,8 @@ def test_bytes_that_are_no_message_are_rejected_as_malformed(ros_domain_id: int)
             for data in garbage + [good_cmd[:n] for n in range(0, len(good_cmd), 3)]:
                 plant._on_command_raw(data)
             assert controller.rejected_kinds['imu_malformed'] > len(garbage)
-            assert plant.rejected['malformed'] > len(garbage)
-            assert controller.updates == 0 and plant.commands_received == 0
+            assert plant.supervisor.rejected['malformed'] > len(garbage)
+            assert controller.updates == 0 and plant.supervisor.commands_received == 0
             controller._on_imu_raw(good_state)
             plant._on_command_raw(good_cmd)
             assert controller.updates == 1
@@ -819,7 +664,8 @@ def test_bytes_that_are_no_message_are_rejected_as_malformed(ros_domain_id: int)
             # Not classic CDR (an XCDR2 header): left to rclpy's deserializer, which reads it.
             controller._on_imu_raw(b'\x00\x07\x00\x00' + good_state[4:])
             assert controller.updates == 2
-            assert plant.commands_received == 1 and plant.voltages == [6.5] * 4
+            assert plant.supervisor.commands_received == 1
+            assert plant.supervisor.voltages == [6.5] * 4
         finally:
             plant.destroy_node()
             controller.destroy_node()

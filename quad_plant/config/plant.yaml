@@ -9,4 +9,5 @@
     initial_attitude: [0.0, 0.0, 0.0]   # rad
     command_timeout: 0.1      # s, realtime failsafe
     failsafe: hover           # hover | off
-    lockstep_timeout: 0.5     # s wall, re-publish an unanswered state
+    lockstep_timeout: 0.5     # s wall, re-publish an unanswered state; longer without = stalled
+    multiple_command_sources: warn  # warn | refuse: more than one motor_command publisher

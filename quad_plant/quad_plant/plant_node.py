@@ -1,5 +1,5 @@
 """
-ROS 2 node around :class:`quad_plant.simulation.Simulation`.
+ROS 2 node around the simulation (quad_plant.simulation), supervised by quad_plant.supervisor.
 
 Publishes what the vehicle's sensors would measure and applies the motor voltages it
 is commanded. Two time modes:
@@ -11,30 +11,28 @@ is commanded. Two time modes:
   that stamp before stepping, so a run is deterministic and as fast as the
   controller answers. A watchdog re-publishes the state when no answer comes.
 
-Reliability (each behaviour is injected by a test, tests/test_reliability_*.py):
+This node is an adapter: it declares the parameters (from
+:data:`quad_plant.plant_parameters.PLANT_PARAMETERS`, every start-up value checked before
+anything is declared), decodes the motor commands, asks the supervisor what to do, steps the
+simulation and publishes. Every decision (failsafe, lockstep handshake and stall, command
+validation and clamping, commands that answer no current state, more than one command source,
+the counters) is the supervisor's and is unit-tested without ROS (tests/test_plant_supervisor.py);
+tests/test_plant_node.py checks this adapter.
 
-* Failsafe (realtime): when the last valid motor command is older than
-  ``command_timeout`` (wall time) the plant applies ``failsafe``: ``hover`` = the hover
-  voltage on all four motors (thrust = weight, no torque) or ``off`` = every motor at
-  ``voltage_min``. /diagnostics goes WARN at once (``failsafe: true``); the first valid
-  command afterwards releases it (OK again) without a restart.
-* Bad motor commands (unknown or duplicate joint names, wrong lengths, NaN/Inf, bytes that
-  are no JointState) are rejected: the last good command stays in force (and goes stale
-  into the failsafe if nothing good follows). Finite voltages outside
-  [voltage_min, voltage_max] are clamped (as the supply would) and counted. Each kind has
-  a counter in /diagnostics (``rejected_<kind>``, ``clamped_commands``); ``last_error``
-  holds the latest reason and the log repeats it, throttled.
-* Start-up parameter errors are one line on stderr and exit code 2 (no traceback); run-time
-  changes are validated and a rejected value keeps the old one.
-* /diagnostics is published every second and at once on a failsafe transition;
-  ``states_published`` counts the state (imu) messages sent, for loss checks.
+* /diagnostics: published every second and at once on a transition (failsafe, lockstep stall,
+  command sources); stamped in the time base of the states (simulated time in lockstep, so a
+  lockstep bag has one time base); ``states_published`` counts the imu messages sent.
+* Command sources: the distinct publishers of ``motor_command`` are counted four times a second
+  (graph query, one per publisher gid); more than one is ERROR (``multiple_command_sources``:
+  ``warn`` applies them all, ``refuse`` refuses every command until one is left).
+* Run-time parameter changes are checked in the on-set callback (a rejected value keeps the old
+  one) and applied in the post-set callback.
 """
 
 from __future__ import annotations
 
-import math
 import time
-from typing import Optional, Sequence
+from typing import Any, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped
@@ -43,144 +41,57 @@ from quad_msgs_util import topics
 from quad_msgs_util.cdr_codec import decode_joint_state, ImuEncoder, JointStateEncoder
 from quad_msgs_util.conversions import (stamp_nanoseconds, time_from_nanoseconds,
                                         vector3_stamped)
-from quad_msgs_util.latency_histogram import LatencyHistogram
-from quad_msgs_util.node_runtime import (parameter_error_line, run_node, stops_quietly,
-                                         ThrottledWarnings)
+from quad_msgs_util.node_runtime import run_node, stops_quietly, ThrottledWarnings
 from quad_msgs_util.raw_input import MalformedMessage, read_raw
 from quad_plant.attitude import rotation_matrix
 from quad_plant.disturbance import DisturbanceSchedule, TorquePulse
-from quad_plant.simulation import MODES, Simulation
+from quad_plant.plant_parameters import check_value, ParameterSpec, PLANT_PARAMETERS, SPECS
+from quad_plant.simulation import Simulation
+from quad_plant.supervisor import (cap_text, CommandDecision, PlantSupervisor,
+                                   SupervisorSettings)
 from quad_plant.vehicle import default_vehicle_file, load_vehicle, VehicleFileError
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMessage
 from sensor_msgs.msg import Imu, JointState
 
-TIME_MODES = ('realtime', 'lockstep')
-FAILSAFES = ('hover', 'off')
-#: Kinds of rejected motor commands, each counted in /diagnostics as ``rejected_<kind>``.
-COMMAND_ERRORS = ('unknown_name', 'names', 'length', 'non_finite', 'malformed')
-#: Latencies outside [0, this] s come from a clock far off (or a forged stamp): not recorded.
-MAX_PLAUSIBLE_LATENCY = 60.0
 LOG_THROTTLE = 2.0  # s between two log lines about the same kind of bad input
+SOURCES_PERIOD = 0.25  # s (wall) between two counts of the motor_command publishers
+#: Run-time parameters the supervisor reads.
+SUPERVISOR_PARAMETERS = ('command_timeout', 'lockstep_timeout', 'failsafe',
+                         'multiple_command_sources')
 
 
-class CommandError(ValueError):
-    """A motor command that cannot be applied; ``kind`` is one of COMMAND_ERRORS."""
-
-    def __init__(self, kind: str, reason: str) -> None:
-        super().__init__(reason)
-        self.kind = kind
-
-
-def command_voltages(names: Sequence[str], efforts: Sequence[float]) -> list[float]:
-    """
-    Return the motor voltages of a rotor JointState's names and efforts, ordered rotor_1..4.
-
-    Names, when given, must be rotor_1..rotor_4 in any order, each once, with one effort
-    each; without names there must be exactly four efforts (rotor order). Raises
-    :class:`CommandError` (one line, with its kind) otherwise or for NaN/Inf efforts.
-    """
-    names = list(names)
-    efforts = list(efforts)
-    rotors = topics.ROTOR_NAMES
-    if names:
-        unknown = [n for n in names if n not in rotors]
-        if unknown:
-            raise CommandError('unknown_name', f'motor command joint names {unknown[:4]} '
-                               f'unknown: must be {", ".join(rotors)}')
-        if sorted(names) != sorted(rotors):
-            raise CommandError('names', f'motor command names {names[:8]}: must be '
-                               f'{", ".join(rotors)}, each once')
-        if len(efforts) != len(names):
-            raise CommandError('length', f'motor command with {len(names)} names and '
-                               f'{len(efforts)} efforts: must have one effort per name')
-        by_name = dict(zip(names, efforts))
-        efforts = [by_name[name] for name in rotors]
-    elif len(efforts) != len(rotors):
-        raise CommandError('length', f'motor command with {len(efforts)} efforts and no '
-                           f'names: must have {len(rotors)} (rotor_1..rotor_4 order)')
-    if not all(math.isfinite(v) for v in efforts):
-        raise CommandError('non_finite', f'motor command efforts {efforts}: must be finite '
-                           'volts')
-    return [float(v) for v in efforts]
-
-
-def _descriptor(description: str, read_only: bool = False,
-                low: Optional[float] = None, high: Optional[float] = None,
-                integer: bool = False) -> ParameterDescriptor:
-    """Parameter descriptor with an optional range."""
-    descriptor = ParameterDescriptor(description=description, read_only=read_only)
-    if low is not None and high is not None:
-        if integer:
-            descriptor.integer_range = [IntegerRange(from_value=int(low), to_value=int(high),
-                                                     step=1)]
+def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
+    """ROS descriptor of a parameter of the table (range, allowed values, read-only)."""
+    result = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
+    if spec.low is not None:
+        if spec.type_name == 'INTEGER':
+            result.integer_range = [IntegerRange(from_value=int(spec.low),
+                                                 to_value=int(spec.high), step=1)]
         else:
-            descriptor.floating_point_range = [FloatingPointRange(from_value=low,
-                                                                  to_value=high)]
-    return descriptor
+            result.floating_point_range = [FloatingPointRange(from_value=float(spec.low),
+                                                              to_value=float(spec.high))]
+    if spec.choices:
+        result.additional_constraints = f'one of {", ".join(spec.choices)}'
+    return result
 
 
 class PlantNode(Node):
     """The simulated quadrotor."""
 
-    def __init__(self, **node_options) -> None:
-        """Declare and check the parameters, build the simulation; options go to Node."""
-        super().__init__('plant', **node_options)
-        declare = self.declare_parameter
-        declare('vehicle_file', '', _descriptor(
-            'vehicle YAML; empty = share/quad_plant/config/os4.yaml', read_only=True))
-        declare('mode', 'attitude', _descriptor(
-            'attitude (test stand, translation locked) or free_flight', read_only=True))
-        declare('time_mode', 'realtime', _descriptor(
-            'realtime (wall-clock timer) or lockstep (waits for each command)',
-            read_only=True))
-        declare('physics_step', 0.001, _descriptor('RK4 step [s]', True, 1e-4, 1e-2))
-        declare('publish_rate', 500.0, _descriptor(
-            'state publish (= control) rate [Hz]; 1/rate must be a multiple of physics_step',
-            True, 1.0, 2000.0))
-        declare('initial_attitude', [0.0, 0.0, 0.0], _descriptor(
-            'initial roll, pitch, yaw [rad]', read_only=True))
-        declare('max_sim_time', 0.0, _descriptor(
-            'stop stepping at this simulated time [s]; 0 = run forever', True, 0.0, 1e6))
-        declare('exit_when_done', False, _descriptor(
-            'exit the process when max_sim_time is reached', read_only=True))
-        declare('min_subscribers', 1, _descriptor(
-            'lockstep: wait for this many imu subscribers before the first step', True,
-            0, 100, integer=True))
-        declare('clock_rate', 100.0, _descriptor(
-            'lockstep: /clock publish rate in simulated time [Hz] (every state at most); '
-            'each /clock message wakes every use_sim_time node', True, 1.0, 10000.0))
-        declare('lockstep_timeout', 0.5, _descriptor(
-            'lockstep: re-publish the state after this wall time without an answer [s]',
-            False, 0.01, 60.0))
-        declare('command_timeout', 0.1, _descriptor(
-            'realtime: a command older than this is stale and the failsafe applies [s]',
-            False, 0.001, 60.0))
-        declare('failsafe', 'hover', _descriptor(
-            'realtime, stale command: hover (hover voltage on all motors, no torque) or off '
-            '(all motors at voltage_min)'))
-        declare('frame_id', 'base_link', _descriptor('body frame (FLU)', read_only=True))
-        declare('world_frame_id', 'odom', _descriptor('world frame (ENU)', read_only=True))
-        declare('disturbance_start', 0.0, _descriptor(
-            'torque pulse start [s]', True, 0.0, 1e6))
-        declare('disturbance_duration', 0.0, _descriptor(
-            'torque pulse duration [s]; 0 = no pulse', True, 0.0, 1e6))
-        declare('disturbance_torque', [0.0, 0.0, 0.0], _descriptor(
-            'torque pulse, body FLU [N m]', read_only=True))
-
+    def __init__(self, **node_options: Any) -> None:
+        """Check and declare the parameters, build the simulation; options go to Node."""
+        # Overrides are declared as given (no descriptor, so nothing can fail), read, checked
+        # against the table, and only then declared with their descriptors.
+        super().__init__('plant', automatically_declare_parameters_from_overrides=True,
+                         **node_options)
+        self._declare_checked()
         get = self.get_parameter
         self.time_mode = get('time_mode').value
-        if self.time_mode not in TIME_MODES:
-            raise ValueError(f'parameter time_mode = {self.time_mode!r}: must be one of '
-                             f'{", ".join(TIME_MODES)}')
         mode = get('mode').value
-        if mode not in MODES:
-            raise ValueError(f'parameter mode = {mode!r}: must be one of {", ".join(MODES)}')
-        self._check_failsafe(get('failsafe').value)
         vehicle_file = get('vehicle_file').value or default_vehicle_file()
         self.vehicle = load_vehicle(vehicle_file)
         self.sim = Simulation(self.vehicle, mode, get('physics_step').value,
@@ -195,17 +106,23 @@ class PlantNode(Node):
             self.sim.disturbances = DisturbanceSchedule([TorquePulse(
                 get('disturbance_start').value, get('disturbance_duration').value,
                 tuple(get('disturbance_torque').value))])
+        self.lockstep = self.time_mode == 'lockstep'
         self.max_sim_time_ns = round(get('max_sim_time').value * 1e9)
         self.clock_period_ns = round(1e9 / get('clock_rate').value)
         self.next_clock_ns = 0
         self.next_progress_ns = self.max_sim_time_ns // 10
         self.exit_when_done = get('exit_when_done').value
+        self.min_subscribers = get('min_subscribers').value
         self.frame_id = get('frame_id').value
         self.world_frame_id = get('world_frame_id').value
-        self.lockstep_timeout = get('lockstep_timeout').value
-        self.command_timeout = get('command_timeout').value
-        self.failsafe = get('failsafe').value
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.hardware_id = cap_text(self.vehicle.name, 64)
+        self.supervisor = PlantSupervisor(
+            self.time_mode, topics.ROTOR_NAMES, self.vehicle.motor.voltage_min,
+            self.vehicle.motor.voltage_max, self.sim.hover_voltage,
+            SupervisorSettings(**{name: get(name).value for name in SUPERVISOR_PARAMETERS}),
+            time.monotonic())
+        self.add_on_set_parameters_callback(self._check_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
 
         qos = topics.state_qos()
         self.imu_pub = self.create_publisher(Imu, topics.IMU, qos)
@@ -214,76 +131,69 @@ class PlantNode(Node):
         self.odom_pub = (self.create_publisher(Odometry, topics.ODOM, qos)
                          if self.sim.free_flight else None)
         self.clock_pub = (self.create_publisher(ClockMessage, topics.CLOCK, qos)
-                          if self.time_mode == 'lockstep' else None)
+                          if self.lockstep else None)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos)
         # Taken raw and read by quad_msgs_util.cdr_codec, like the imu it sends.
-        self.create_subscription(JointState, topics.MOTOR_COMMAND, self._on_command_raw,
-                                 topics.command_qos(), raw=True)
+        self.command_sub = self.create_subscription(
+            JointState, topics.MOTOR_COMMAND, self._on_command_raw, topics.command_qos(),
+            raw=True)
         self.imu_encoder = ImuEncoder(self.frame_id)
         self.rotor_encoder = JointStateEncoder(topics.ROTOR_NAMES)
 
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.commands_received = 0
         self.states_published = 0
-        self.bad_commands = 0
-        self.rejected = dict.fromkeys(COMMAND_ERRORS, 0)
-        self.clamped_commands = 0
         self.warnings = ThrottledWarnings(self, LOG_THROTTLE)
-        self.stale_commands = 0
-        self.lockstep_timeouts = 0
-        self.failsafe_entries = 0
-        self.failsafe_active = False
         self.done = False
-        self.last_error = ''
-        self.latencies = LatencyHistogram()
-        self.voltages = [self.sim.hover_voltage] * 4
-        self.last_command_wall = time.monotonic()
-        self.awaiting_ns: Optional[int] = None
-        self.published_wall = 0.0
-        self.started = False
-        if self.time_mode == 'lockstep':
+        if self.lockstep:
             self.watchdog = self.create_timer(0.01, self._lockstep_watchdog, clock=self.steady)
         else:
             self.realtime_origin: Optional[float] = None
             self.create_timer(period, self._realtime_tick)
+        self.create_timer(SOURCES_PERIOD, self._count_command_sources, clock=self.steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=self.steady)
         self.get_logger().info(
-            f'vehicle {self.vehicle.name} ({vehicle_file}), mode {mode}, {self.time_mode}, '
-            f'physics {self.sim.physics_step * 1e3:g} ms, publish {1.0 / period:g} Hz, '
-            f'hover {self.vehicle.hover_rotor_speed:.1f} rad/s at {self.sim.hover_voltage:.3f} V')
+            f'vehicle {self.hardware_id} ({cap_text(vehicle_file, 200)}), mode {mode}, '
+            f'{self.time_mode}, physics {self.sim.physics_step * 1e3:g} ms, publish '
+            f'{1.0 / period:g} Hz, hover {self.vehicle.hover_rotor_speed:.1f} rad/s at '
+            f'{self.sim.hover_voltage:.3f} V')
 
     # -- parameters -------------------------------------------------------------------
-    @staticmethod
-    def _check_failsafe(value: str) -> None:
-        """Reject unknown failsafe names."""
-        if value not in FAILSAFES:
-            raise ValueError(f'parameter failsafe = {value!r}: must be one of '
-                             f'{", ".join(FAILSAFES)}')
+    def _declare_checked(self) -> None:
+        """
+        Check every override against the table, then declare the table's parameters.
 
-    def _on_set_parameters(self, parameters: list) -> SetParametersResult:
-        """Validate run-time changes; a rejected value keeps the old one."""
+        Overrides that are not the plant's (``attitude_sim`` gives the controller's to both
+        nodes) are left undeclared, as rclpy does without automatic declaration; rclpy's own
+        parameters (``use_sim_time``, the read-only ``start_type_description_service``) stay.
+        """
+        given = self.get_parameters_by_prefix('')
+        for name, parameter in given.items():
+            if name in SPECS:
+                reason = check_value(SPECS[name], parameter.value)
+                if reason:
+                    raise ValueError(reason)
+        for name in given:
+            if name != 'use_sim_time' and not self.describe_parameter(name).read_only:
+                self.undeclare_parameter(name)
+        for spec in PLANT_PARAMETERS:
+            self.declare_parameter(spec.name, spec.default, descriptor(spec))
+
+    def _check_parameters(self, parameters: list) -> SetParametersResult:
+        """Check run-time changes (rclpy has checked type, range, read-only before)."""
         for parameter in parameters:
-            if parameter.name == 'failsafe':
-                if parameter.value not in FAILSAFES:
-                    return SetParametersResult(
-                        successful=False,
-                        reason=f'failsafe = {parameter.value!r}: must be one of '
-                               f'{", ".join(FAILSAFES)}')
-            elif parameter.name in ('command_timeout', 'lockstep_timeout'):
-                if not (isinstance(parameter.value, float) and math.isfinite(parameter.value)
-                        and parameter.value > 0.0):
-                    return SetParametersResult(
-                        successful=False,
-                        reason=f'{parameter.name} = {parameter.value!r}: must be a finite '
-                               'number of seconds > 0')
-        for parameter in parameters:
-            if parameter.name == 'failsafe':
-                self.failsafe = parameter.value
-            elif parameter.name == 'command_timeout':
-                self.command_timeout = parameter.value
-            elif parameter.name == 'lockstep_timeout':
-                self.lockstep_timeout = parameter.value
+            spec = SPECS.get(parameter.name)
+            reason = check_value(spec, parameter.value) if spec else None
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
         return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, parameters: list) -> None:
+        """Apply accepted run-time changes to the supervision."""
+        for parameter in parameters:
+            if parameter.name in SUPERVISOR_PARAMETERS:
+                setattr(self.supervisor.settings, parameter.name, parameter.value)
+                self.supervisor.diagnostics_due = True
+        self._report()
 
     # -- publishing -------------------------------------------------------------------
     def _publish_state(self, stamp_ns: int) -> None:
@@ -338,36 +248,48 @@ class PlantNode(Node):
         if self.max_sim_time_ns and self.sim.time_ns >= self.max_sim_time_ns:
             if not self.done:
                 self.done = True
+                self.supervisor.finish()
                 self.get_logger().info(f'reached max_sim_time {self.sim.time:g} s after '
-                                       f'{self.commands_received} commands')
+                                       f'{self.supervisor.commands_received} commands')
                 if self.exit_when_done:
                     raise SystemExit(0)
             return True
         return False
 
+    def _report(self) -> None:
+        """Log what the supervisor queued; publish /diagnostics at once on a transition."""
+        supervisor = self.supervisor
+        for event in supervisor.take_events():
+            if event.kind:
+                self.warnings.warn(event.kind, event.text)
+            elif event.level == 'error':
+                self.get_logger().error(event.text)
+            elif event.level == 'warning':
+                self.get_logger().warning(event.text)
+            else:
+                self.get_logger().info(event.text)
+        if supervisor.diagnostics_due:
+            self._publish_diagnostics()
+
     # -- lockstep ---------------------------------------------------------------------
     def _lockstep_publish(self) -> None:
         """Publish the current state and wait for its answer."""
-        self.awaiting_ns = self.sim.time_ns
-        self.published_wall = time.monotonic()
-        self._publish_state(self.awaiting_ns)
+        self.supervisor.state_published(time.monotonic(), self.sim.time_ns)
+        self._publish_state(self.sim.time_ns)
 
     @stops_quietly
     def _lockstep_watchdog(self) -> None:
         """Start when subscribers are there; re-publish a state nobody answered."""
         if self.done:
             return
-        if not self.started:
-            wanted = self.get_parameter('min_subscribers').value
-            if self.imu_pub.get_subscription_count() >= wanted:
-                self.started = True
+        if not self.supervisor.started:
+            if self.imu_pub.get_subscription_count() >= self.min_subscribers:
+                self.supervisor.start(time.monotonic())
                 self._lockstep_publish()
             return
-        if time.monotonic() - self.published_wall > self.lockstep_timeout:
-            self.lockstep_timeouts += 1
-            self.last_error = (f'no command for the state at t={self.sim.time:.3f} s '
-                               f'within {self.lockstep_timeout:g} s; re-published')
-            self.get_logger().warning(self.last_error, throttle_duration_sec=5.0)
+        republish = self.supervisor.lockstep_watchdog(time.monotonic(), self.sim.time)
+        self._report()
+        if republish:
             self._lockstep_publish()
 
     # -- realtime ---------------------------------------------------------------------
@@ -380,163 +302,91 @@ class PlantNode(Node):
         if self.realtime_origin is None:
             self.realtime_origin = now
         due = int((now - self.realtime_origin) / self.sim.physics_step) - self.sim.steps
-        stale = now - self.last_command_wall > self.command_timeout
-        if stale and not self.failsafe_active:
-            self.failsafe_active = True
-            self.failsafe_entries += 1
-            self.last_error = (f'no motor command for {now - self.last_command_wall:.3f} s '
-                               f'(> command_timeout {self.command_timeout:g} s): failsafe '
-                               f'{self.failsafe}')
-            self.get_logger().warning(self.last_error)
-            self._publish_diagnostics()
-        elif not stale and self.failsafe_active:
-            self.failsafe_active = False
-            self.get_logger().info('motor commands are back: failsafe released')
-            self._publish_diagnostics()
-        voltages = self._failsafe_voltages() if self.failsafe_active else self.voltages
+        voltages = self.supervisor.realtime_voltages(now)
+        self._report()
         if due > 0:
             self.sim.advance_steps(voltages, min(due, 10 * self.steps_per_period))
         self._publish_state(self.get_clock().now().nanoseconds)
 
-    def _failsafe_voltages(self) -> list[float]:
-        """Voltages of the documented safe behaviour."""
-        if self.failsafe == 'hover':
-            return [self.sim.hover_voltage] * 4
-        return [self.vehicle.motor.voltage_min] * 4
-
     # -- commands ---------------------------------------------------------------------
-    def _reject_command(self, error: CommandError) -> None:
-        """Count, remember and log (throttled per kind) a rejected motor command."""
-        self.bad_commands += 1
-        self.rejected[error.kind] += 1
-        self.last_error = f'rejected motor command ({error.kind}): {error}'
-        self.warnings.warn(error.kind, self.last_error)
-
-    def _clamp_command(self, voltages: list[float]) -> list[float]:
-        """Clamp finite voltages to the motor's supply range; count and log it."""
-        motor = self.vehicle.motor
-        clamped = [min(max(v, motor.voltage_min), motor.voltage_max) for v in voltages]
-        if clamped != voltages:
-            self.clamped_commands += 1
-            self.last_error = (f'motor command voltages {voltages} outside [{motor.voltage_min:g}'
-                               f', {motor.voltage_max:g}] V: clamped')
-            self.warnings.warn('clamped', self.last_error)
-        return clamped
-
     @stops_quietly
     def _on_command_raw(self, data: bytes) -> None:
         """Read a serialized JointState directly (see quad_msgs_util.cdr_codec) and apply it."""
         try:
             reading = read_raw(data, decode_joint_state, JointState)
         except MalformedMessage as error:
-            self._reject_command(CommandError('malformed', str(error)))
+            self.supervisor.reject_malformed(str(error))
+            self._report()
             return
         if isinstance(reading, JointState):
             self._on_command(reading)
         else:
-            self._apply_command(reading.stamp_ns, reading.name, reading.effort)
+            self._take_command(reading.stamp_ns, reading.name, reading.effort)
 
     @stops_quietly
     def _on_command(self, message: JointState) -> None:
-        """Take a motor command message (see :meth:`_apply_command`)."""
-        self._apply_command(stamp_nanoseconds(message.header.stamp), message.name,
-                            message.effort)
+        """Take a motor command message (see :meth:`_take_command`)."""
+        self._take_command(stamp_nanoseconds(message.header.stamp), message.name,
+                           message.effort)
 
-    def _apply_command(self, stamp_ns: int, names: Sequence[str],
-                       efforts: Sequence[float]) -> None:
-        """Take a motor command; in lockstep, step when it answers the awaited state."""
-        try:
-            voltages = self._clamp_command(command_voltages(names, efforts))
-        except CommandError as error:
-            self._reject_command(error)
-            return
-        self.commands_received += 1
-        if self.commands_received == 1:
-            self.get_logger().info(f'first motor command at t={self.sim.time:.3f} s')
-        if self.time_mode == 'realtime':
-            self.voltages = voltages
-            self.last_command_wall = time.monotonic()
-            now_ns = self.get_clock().now().nanoseconds
-            latency = (now_ns - stamp_ns) * 1e-9
-            if stamp_ns > 0 and 0.0 <= latency <= MAX_PLAUSIBLE_LATENCY:
-                self.latencies.append(latency)
-            return
-        if self.awaiting_ns is None or stamp_ns != self.awaiting_ns or self.done:
-            self.stale_commands += 1
-            return
-        self.latencies.append(time.monotonic() - self.published_wall)
-        self.voltages = voltages
-        self.awaiting_ns = None
-        self.sim.advance_steps(voltages, self.steps_per_period)
-        if self._finished():
-            self._publish_state(self.sim.time_ns)
-            return
-        self._lockstep_publish()
+    def _take_command(self, stamp_ns: int, names: Any, efforts: Any) -> CommandDecision:
+        """Ask the supervisor about a command; in lockstep, step when it says so."""
+        clock_ns = self.sim.time_ns if self.lockstep else self.get_clock().now().nanoseconds
+        decision = self.supervisor.on_command(time.monotonic(), clock_ns, stamp_ns, names,
+                                              efforts, self.sim.time)
+        if self.supervisor.has_news:
+            self._report()
+        if decision.step:
+            self.sim.advance_steps(decision.voltages, self.steps_per_period)
+            if self._finished():
+                self._publish_state(self.sim.time_ns)
+            else:
+                self._lockstep_publish()
+        return decision
+
+    # -- command sources --------------------------------------------------------------
+    @stops_quietly
+    def _count_command_sources(self) -> None:
+        """Count the distinct publishers of motor_command (one per gid) and their nodes."""
+        sources = {}
+        for info in self.get_publishers_info_by_topic(self.command_sub.topic_name):
+            namespace = info.node_namespace.rstrip('/')
+            sources[bytes(info.endpoint_gid)] = f'{namespace}/{info.node_name}'
+        self.supervisor.observe_sources(sorted(sources.values()))
+        self._report()
 
     # -- diagnostics ------------------------------------------------------------------
-    def latency_percentiles(self) -> tuple[float, float, float]:
-        """p50, p99 and max of the command latencies since the start [s] (to 0.01 ms)."""
-        return self.latencies.percentiles(0.5, 0.99, 1.0)
-
     @stops_quietly
     def _publish_diagnostics(self) -> None:
-        """Publish status, counters and faults on /diagnostics."""
+        """Publish status, counters and faults on /diagnostics, stamped like the states."""
+        self.supervisor.diagnostics_due = False
+        report = self.supervisor.status(time.monotonic(), self.sim.time)
         status = DiagnosticStatus()
         status.name = f'{self.get_fully_qualified_name()}: plant'
-        status.hardware_id = self.vehicle.name
-        faults = self.failsafe_active or (
-            self.time_mode == 'lockstep' and self.started and not self.done
-            and time.monotonic() - self.published_wall > self.lockstep_timeout)
-        status.level = DiagnosticStatus.WARN if faults else DiagnosticStatus.OK
-        if self.failsafe_active:
-            status.message = f'failsafe {self.failsafe}: motor commands stale'
-        elif faults:
-            status.message = 'lockstep: waiting for a command'
-        elif self.done:
-            status.message = 'finished (max_sim_time reached)'
-        else:
-            status.message = 'running' if self.commands_received else 'waiting for commands'
-        p50, p99, worst = self.latency_percentiles()
-        values = {
-            'sim_time': f'{self.sim.time:.6f}', 'time_mode': self.time_mode,
-            'commands_received': str(self.commands_received),
-            'states_published': str(self.states_published),
-            'failsafe': 'true' if self.failsafe_active else 'false',
-            'failsafe_mode': self.failsafe,
-            'command_age_s': f'{time.monotonic() - self.last_command_wall:.3f}',
-            'bad_commands': str(self.bad_commands),
-            'stale_commands': str(self.stale_commands),
-            'lockstep_timeouts': str(self.lockstep_timeouts),
-            'failsafe_entries': str(self.failsafe_entries),
-            'latency_p50_ms': f'{p50 * 1e3:.3f}', 'latency_p99_ms': f'{p99 * 1e3:.3f}',
-            'latency_max_ms': f'{worst * 1e3:.3f}', 'last_error': self.last_error,
-            'clamped_commands': str(self.clamped_commands),
-        }
-        values.update({f'rejected_{kind}': str(n) for kind, n in self.rejected.items()})
+        status.hardware_id = self.hardware_id
+        status.level = bytes([report.level])
+        status.message = report.message
+        values = dict(report.values)
+        values['states_published'] = str(self.states_published)
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         array = DiagnosticArray()
-        array.header.stamp = self.get_clock().now().to_msg()
+        # One time base per bag: lockstep states are stamped in simulated time, so is this.
+        array.header.stamp = (time_from_nanoseconds(self.sim.time_ns) if self.lockstep
+                              else self.get_clock().now().to_msg())
         array.status = [status]
         self.diagnostics_pub.publish(array)
 
     def summary(self) -> str:
         """One line for the log at shutdown."""
-        p50, p99, worst = self.latency_percentiles()
-        return (f'plant stopped at t={self.sim.time:.3f} s: {self.commands_received} commands, '
-                f'{self.bad_commands} bad, {self.stale_commands} stale, '
-                f'{self.lockstep_timeouts} lockstep timeouts, {self.failsafe_entries} '
-                f'failsafe entries; latency p50 {p50 * 1e3:.3f} ms p99 {p99 * 1e3:.3f} ms '
-                f'max {worst * 1e3:.3f} ms')
+        return self.supervisor.summary(self.sim.time)
 
 
-def make_plant(**node_options) -> PlantNode:
-    """Build the node; an invalid parameter (value, type, range) becomes a one-line error."""
+def make_plant(**node_options: Any) -> PlantNode:
+    """Build the node; an invalid parameter (value, type, range, file) is a one-line error."""
     try:
         return PlantNode(**node_options)
     except VehicleFileError as error:
         raise ValueError(f'parameter vehicle_file: {error}') from None
-    except ParameterException as error:
-        raise ValueError(parameter_error_line(error)) from None
 
 
 def main(args: Optional[list] = None) -> int:
