@@ -104,7 +104,7 @@ def test_a_hover_flight_drains_and_sags_the_pack():
 
 
 def test_battery_state_fields_match_sensor_msgs():
-    battery_state = pytest.importorskip('sensor_msgs.msg').BatteryState
+    from sensor_msgs.msg import BatteryState as battery_state
     fields = {f.name for f in dataclasses.fields(BatteryStateFields)}
     assert fields == set(battery_state.get_fields_and_field_types()) - {'header'}
     from quad_plant.realism import battery as module

@@ -190,6 +190,13 @@ class FaultSchedule:
         return [e for e in self.events if after_step < e.step <= up_to_step]
 
 
+def batched_scales(schedules: Sequence[FaultSchedule], step: int) -> FaultScales:
+    """Scales of n vehicles at ``step`` stacked on a leading vehicle axis: (n, 4) each."""
+    rows = [schedule.scales(step) for schedule in schedules]
+    return FaultScales(np.stack([r.torque for r in rows]), np.stack([r.thrust for r in rows]),
+                       np.stack([r.drag for r in rows]), np.stack([r.stuck for r in rows]))
+
+
 def rotor_wrench(arm: float, b: float, d: float, speeds: Any,
                  thrust_scale: Any = 1.0, drag_scale: Any = 1.0) -> np.ndarray:
     """
