@@ -25,6 +25,7 @@ import os
 from typing import Any
 
 from conftest import INSTALL_DIR
+from executor_variants import both_executors, ros_env  # noqa: F401 (fixture override)
 import pytest
 import ros_processes
 from ros_processes import Launcher, Probe, reliable_qos, topic_pub_qos
@@ -149,6 +150,7 @@ def compare(dds: list[tuple[int, tuple[float, ...]]],
     return worst
 
 
+@both_executors
 @pytest.mark.parametrize('composed', [False, True], ids=['two_processes', 'attitude_sim'])
 def test_lockstep_setpoint_matches_in_process(launcher: Launcher, probe: Probe,
                                               install_exe: Any, composed: bool) -> None:
@@ -173,6 +175,7 @@ def test_lockstep_setpoint_matches_in_process(launcher: Launcher, probe: Probe,
           f'{MAX_SIM_TIME - CONTROL_PERIOD:g} s: {local[-1][1]}')
 
 
+@both_executors
 def test_lockstep_trajectory_matches_in_process(launcher: Launcher, probe: Probe,
                                                 install_exe: Any) -> None:
     from quad_control.controller_node import trajectory_from_message

@@ -26,6 +26,7 @@ import re
 import signal
 from typing import Any, Optional, Sequence
 
+from executor_variants import both_executors, ros_env  # noqa: F401 (fixture override)
 import pytest
 import ros_processes
 from ros_processes import Probe, RosProcess, sensor_data_qos, topic_pub_qos
@@ -383,6 +384,7 @@ def hard_switch_jump(at: float = 4.0) -> float:
     return max(abs(a - b) for a, b in zip(previous, last))
 
 
+@both_executors
 def test_switch_controller_mid_flight(launcher: Any, probe: Probe, install_exe: Any) -> None:
     """
     Follow the paper trajectory with Lyapunov, switch to fuzzy with SetParameters.
@@ -532,6 +534,7 @@ def test_bad_startup_parameter_is_one_line_error(launcher: Any, install_exe: Any
 
 
 # -- 5. SIGINT and SIGTERM ---------------------------------------------------------------------
+@both_executors
 def test_sigint_and_sigterm_stop_cleanly(launcher: Any, probe: Probe, install_exe: Any) -> None:
     """Both nodes, flying (closed loop), stop with exit code 0 and no traceback on either."""
     from geometry_msgs.msg import Vector3Stamped

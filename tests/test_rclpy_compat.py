@@ -109,8 +109,13 @@ def test_make_executor_falls_back_with_one_log_line(ros_env, monkeypatch, capfd)
         lines = [line for line in capfd.readouterr().err.splitlines() if 'LeanExecutor' in line]
         assert len(lines) == 1 and 'rclpy 99.0.0' in lines[0], lines
         monkeypatch.undo()
+        monkeypatch.delenv('QUAD_EXECUTOR', raising=False)
         executor = node_runtime.make_executor(context=node.context)
         assert type(executor) is LeanExecutor
+        executor.shutdown()
+        monkeypatch.setenv('QUAD_EXECUTOR', 'single')  # what executor_variants gives the nodes
+        executor = node_runtime.make_executor(context=node.context)
+        assert type(executor) is SingleThreadedExecutor
         executor.shutdown()
         with pytest.raises(ValueError, match='must be lean or single'):
             node_runtime.make_executor('events', context=node.context)
