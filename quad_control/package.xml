@@ -4,8 +4,8 @@
   <name>quad_control</name>
   <version>0.1.0</version>
   <description>Attitude control: Lyapunov law, Mamdani fuzzy engine, fuzzy-Lyapunov law, mixer, references and trajectories; controller node and setpoint/trajectory CLIs.</description>
-  <maintainer email="maintainers@quad-attitude.dev">Quad Attitude Maintainers</maintainer>
-  <license>Apache-2.0</license>
+  <maintainer email="quad-attitude-maintainers@users.noreply.github.com">Quad Attitude Maintainers</maintainer>
+  <license file="LICENSE">Apache-2.0</license>
   <depend>quad_plant</depend>
   <depend>quad_msgs_util</depend>
 
@@ -17,12 +17,19 @@
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <!-- launch/attitude_sim.launch.py (ros2 launch); not on PyPI, so not in this venv -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
-  <test_depend>python3-numpy</test_depend>
   <export>
     <build_type>ament_python</build_type>
   </export>

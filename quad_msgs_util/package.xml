@@ -4,8 +4,8 @@
   <name>quad_msgs_util</name>
   <version>0.1.0</version>
   <description>Message conversions, topic/QoS table, bag recorder, bag analysis (metrics, figures, report), scenarios and the scenario runner.</description>
-  <maintainer email="maintainers@quad-attitude.dev">Quad Attitude Maintainers</maintainer>
-  <license>Apache-2.0</license>
+  <maintainer email="quad-attitude-maintainers@users.noreply.github.com">Quad Attitude Maintainers</maintainer>
+  <license file="LICENSE">Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>

@@ -1,43 +1,30 @@
 """Packaging for quad_msgs_util (ament_python)."""
 
 from glob import glob
-import os
 
 from setuptools import find_packages, setup
 
 package_name = 'quad_msgs_util'
-
-
-def share_files(*patterns):
-    """
-    Map files matching the globs to share/<pkg>/<their directory>.
-
-    Paths are relative to this file's directory (setup.py runs from there). Evaluated at
-    build time, so files added later under config/ or launch/ are picked up by the next
-    colcon build; subdirectories are kept (config/fuzzy/x.yaml -> share/<pkg>/config/fuzzy).
-    """
-    by_dir = {}
-    for pattern in patterns:
-        for path in sorted(glob(pattern, recursive=True)):
-            if os.path.isfile(path):
-                by_dir.setdefault(os.path.dirname(path), []).append(path)
-    return [(os.path.join('share', package_name, d), files)
-            for d, files in sorted(by_dir.items())]
+share = 'share/' + package_name
 
 
 setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test', 'test.*', 'tests', 'tests.*']),
+    # Installed data: one line per directory, globbed at build time (setup.py runs in
+    # its package's directory). tests/test_workspace.py fails when a file under config/
+    # or launch/ is not installed, e.g. one in a new subdirectory without its line.
     data_files=[
-        ('share/ament_index/resource_index/packages',
-            ['resource/' + package_name]),
-        ('share/' + package_name, ['package.xml']),
-    ] + share_files('config/**/*.yaml', 'launch/**/*.py'),
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        (share, ['package.xml', 'LICENSE', 'CHANGELOG.rst']),
+        (share + '/config',
+            glob('config/*.yaml') + glob('config/*.xml') + glob('config/*.json')),
+    ],
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='Quad Attitude Maintainers',
-    maintainer_email='maintainers@quad-attitude.dev',
+    maintainer_email='quad-attitude-maintainers@users.noreply.github.com',
     description='Quadrotor message utilities, bags, analysis and scenarios',
     license='Apache-2.0',
     extras_require={'test': ['pytest']},

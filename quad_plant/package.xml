@@ -4,8 +4,8 @@
   <name>quad_plant</name>
   <version>0.1.0</version>
   <description>Quadrotor plant: vehicle parameters, BEMT aerodynamics, motor model, rigid-body attitude dynamics, RK4 integration, the Simulation loop and the plant node.</description>
-  <maintainer email="maintainers@quad-attitude.dev">Quad Attitude Maintainers</maintainer>
-  <license>Apache-2.0</license>
+  <maintainer email="quad-attitude-maintainers@users.noreply.github.com">Quad Attitude Maintainers</maintainer>
+  <license file="LICENSE">Apache-2.0</license>
   <exec_depend>quad_msgs_util</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
@@ -16,12 +16,13 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
-  <test_depend>python3-numpy</test_depend>
   <export>
     <build_type>ament_python</build_type>
   </export>

@@ -10,15 +10,14 @@ ros2 launch quad_control attitude_sim.launch.py composed:=true   # both nodes in
 launch shuts the others down instead of leaving a plant in failsafe.
 """
 
-import tempfile
-
 from launch import LaunchContext, LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction, Shutdown
 from launch.conditions import IfCondition, UnlessCondition
+from launch.logging import launch_config
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
-import yaml
+from quad_control.launch_overrides import attitude_sim_overrides, write_overrides
 
 
 def _composed(context: LaunchContext, plant_params: PathJoinSubstitution,
@@ -26,22 +25,19 @@ def _composed(context: LaunchContext, plant_params: PathJoinSubstitution,
     """
     Return the attitude_sim process, its per-node overrides in a params file.
 
-    ``-p plant:name:=value`` reaches only a node outside any namespace, so the overrides go
-    in a file keyed ``/**/plant`` and ``/**/controller``, which match in every namespace.
+    The file (quad_control.launch_overrides) goes into this launch's log directory, one per
+    namespace: nothing is left in /tmp.
     """
     value = context.perform_substitution
-    overrides = {
-        '/**/plant': {'ros__parameters': {'time_mode': value(LaunchConfiguration('time_mode'))}},
-        '/**/controller': {'ros__parameters': {
-            'controller': value(LaunchConfiguration('controller')),
-            'use_sim_time': value(LaunchConfiguration('use_sim_time')) == 'true'}},
-    }
-    with tempfile.NamedTemporaryFile('w', prefix='attitude_sim_', suffix='.yaml',
-                                     delete=False) as stream:
-        yaml.safe_dump(overrides, stream)
+    overrides = attitude_sim_overrides(
+        time_mode=value(LaunchConfiguration('time_mode')),
+        controller=value(LaunchConfiguration('controller')),
+        use_sim_time=value(LaunchConfiguration('use_sim_time')) == 'true')
+    path = write_overrides(launch_config.log_dir, value(LaunchConfiguration('namespace')),
+                           overrides)
     return [Node(package='quad_control', executable='attitude_sim',
                  namespace=LaunchConfiguration('namespace'), on_exit=Shutdown(),
-                 parameters=[plant_params, controller_params, stream.name])]
+                 parameters=[plant_params, controller_params, path])]
 
 
 def generate_launch_description() -> LaunchDescription:
