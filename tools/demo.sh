@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# Main demo job (`make demo`): runs the paper scenarios in-process, no ros2 CLI needed, and
-# writes bags, figures and the report under out/. The lead finalises the exact command.
+# `make demo`: the paper's scenarios (run_scenario --paper) with the real nodes over DDS, in
+# lockstep, each recorded to a bag and analysed: bags, figures and out/report.md under $OUT
+# (default out/). Extra arguments go to run_scenario (e.g. --composed, --in-process).
+# Needs only this workspace (`make setup`), no ros2 CLI.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
