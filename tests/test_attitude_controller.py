@@ -5,9 +5,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from quad_control.attitude_controller import AttitudeController
+from quad_control.attitude_controller import (AttitudeController, LAWS, LYAPUNOV_LAYOUTS,
+                                              parameter_specs)
 from quad_control.closed_loop import run_closed_loop
 from quad_control.reference import AttitudeReference, ReferenceGenerator
+from quad_control.scenario import scenario_from_mapping, ScenarioError
 from quad_control.state import AttitudeState, state_from_imu
 from quad_plant.simulation import Simulation
 from quad_plant.vehicle import load_vehicle
@@ -50,8 +52,8 @@ def max_jump(times, voltages, start, stop):
 
 def test_unknown_law_rejected():
     """An unknown law name is a ValueError listing the laws, at start and at switch."""
-    with pytest.raises(ValueError, match='lyapunov, fuzzy'):
-        AttitudeController(VEHICLE, 'pid')
+    with pytest.raises(ValueError, match='lyapunov, fuzzy, pid, lqr, geometric'):
+        AttitudeController(VEHICLE, 'mpc')
     controller = AttitudeController(VEHICLE)
     with pytest.raises(ValueError, match="'Fuzzy'"):
         controller.switch('Fuzzy', 0.0)
@@ -175,3 +177,109 @@ def test_closed_loop_roll_step_with_the_controller():
     assert settling == pytest.approx(5.15, abs=0.05)
     assert not any(o.saturated for o in log.outputs)
     assert all(o.law == 'lyapunov' for o in log.outputs)
+
+
+@pytest.mark.parametrize('law', LAWS)
+def test_every_law_is_selectable_and_says_what_its_v_is(law):
+    """Each law name gives finite torques and voltages, and a documented V layout."""
+    controller = AttitudeController(VEHICLE, law)
+    state = AttitudeState(0.0, 0.3, -0.2, 0.1, 0.2, -0.1, 0.05)
+    out = controller.update(state, STEP_REFERENCE)
+    assert out.law == law
+    numbers = out.torque + out.voltages + out.lyapunov + out.lyapunov_rate
+    assert all(math.isfinite(v) for v in numbers)
+    expected = {'pid': 'none', 'geometric': 'total'}.get(law, 'per_axis')
+    assert out.lyapunov_layout == expected and expected in LYAPUNOV_LAYOUTS
+    if law == 'pid':
+        assert out.lyapunov == (0.0, 0.0, 0.0)
+    else:
+        assert sum(out.lyapunov) > 0.0
+
+
+def test_parameter_tables_are_complete_and_valid():
+    """Unique prefixed names, defaults inside their ranges, every entry documented."""
+    specs = parameter_specs()
+    names = [spec.name for spec in specs]
+    assert len(names) == len(set(names)) == 22 + 9 + 3
+    for spec in specs:
+        assert spec.name.split('.')[0] in ('pid', 'lqr', 'geometric')
+        assert spec.check(spec.default) == spec.default
+        assert spec.minimum <= spec.default <= spec.maximum
+        assert spec.description and spec.type is float
+    controller = AttitudeController(VEHICLE)
+    assert controller.law_parameters() == {spec.name: spec.default for spec in specs}
+
+
+def test_law_parameters_are_all_or_nothing():
+    """A bad value anywhere in one call changes nothing; a good call changes only its names."""
+    controller = AttitudeController(VEHICLE, 'lqr', law_parameters={'pid.roll_rate_p': 0.1})
+    assert controller.law_parameters()['pid.roll_rate_p'] == 0.1
+    before = controller.law_parameters()
+    gains = controller.laws['lqr'].gains
+    for bad in ({'lqr.roll_r_torque': 100.0, 'pid.roll_rate_p': -1.0},
+                {'geometric.k_r': 30.0, 'mpc.horizon': 3.0}, {'k1': 0.1},
+                {'geometric.k_omega': 'fast'}):
+        with pytest.raises(ValueError):
+            controller.set_law_parameters(bad)
+        assert controller.law_parameters() == before
+        assert controller.laws['lqr'].gains == gains
+    controller.set_law_parameters({'lqr.roll_r_torque': 50.0, 'geometric.k_r': 30.0})
+    assert controller.laws['lqr'].gains[0][0] == pytest.approx(2.0 * gains[0][0])
+    assert controller.laws['geometric'].k_r == 30.0
+    with pytest.raises(ValueError, match='pid.nope'):
+        AttitudeController(VEHICLE, law_parameters={'pid.nope': 1.0})
+
+
+def test_switching_to_pid_starts_it_afresh_and_cross_fades():
+    """A switch to PID zeroes its integrators; its torque blends like any law's."""
+    controller = AttitudeController(VEHICLE, 'pid', blend_time=0.2)
+    pid = controller.laws['pid']
+    for k in range(50):
+        controller.update(AttitudeState(0.01 * k, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+                          STEP_REFERENCE)
+    assert pid.integrators[0] > 0.0
+    controller.switch('geometric', 0.5)
+    controller.update(AttitudeState(0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0), STEP_REFERENCE)
+    controller.switch('pid', 0.6)              # back mid-blend: PID was live, keeps its state
+    assert pid.integrators[0] > 0.0
+    controller.switch('lqr', 2.0)
+    controller.update(AttitudeState(2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0), STEP_REFERENCE)
+    controller.update(AttitudeState(2.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0), STEP_REFERENCE)
+    controller.switch('pid', 3.0)              # a new switch to PID: fresh integrators
+    assert pid.integrators == [0.0, 0.0, 0.0]
+    state = AttitudeState(3.1, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0)
+    lqr_torque = controller.laws['lqr'].torques(state, STEP_REFERENCE)
+    out = controller.update(state, STEP_REFERENCE)
+    pid_torque = pid._last_torques  # noqa: SLF001 - the torque PID computed for this state
+    expected = [o + 0.5 * (n - o) for o, n in zip(lqr_torque, pid_torque)]
+    assert out.torque == pytest.approx(expected, rel=1e-9, abs=1e-15)
+
+
+def test_axis_saturation_is_in_body_torque_signs():
+    """Yaw torque is -U3: a yaw torque cut short reads +1 in torque terms (the mixer's -1)."""
+    controller = AttitudeController(VEHICLE, 'lyapunov', gains=(0.05, 0.05, 50.0))
+    state = AttitudeState(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -2.0)   # big yaw rate: tau_z >> 0
+    out = controller.update(state, AttitudeReference())
+    assert out.torque[2] > 0.0 and out.saturated
+    assert out.axis_saturation[2] == 1
+    mixed = controller.mixer.mix(out.thrust, *out.inputs)
+    assert mixed.axis_saturation[2] == -1
+
+
+def test_scenario_files_select_the_new_laws_and_their_gains():
+    """controller: pid|lqr|geometric and parameters: {full name: value}, validated."""
+    base = {'controller': 'geometric', 'duration': 1.0, 'setpoint_deg': [0.0, 0.0, 0.0],
+            'initial_attitude_deg': [0.0, 120.0, 0.0],
+            'parameters': {'geometric.k_r': 25.0, 'pid.yaw_rate_p': 0.1}}
+    scenario = scenario_from_mapping(base, 'here.yaml')
+    assert scenario.controller == 'geometric'
+    assert scenario.law_parameters == {'geometric.k_r': 25.0, 'pid.yaw_rate_p': 0.1}
+    assert scenario.initial_attitude[1] == pytest.approx(math.radians(120.0))
+    for key, value, match in (('parameters', {'geometric.k_r': -1.0}, 'geometric.k_r'),
+                              ('parameters', {'lqr.bad': 1.0}, 'lqr.bad'),
+                              ('parameters', [1.0], 'must map'),
+                              ('controller', 'mpc', 'controller'),
+                              ('initial_attitude_deg', [0.0, 181.0, 0.0], '180'),
+                              ('setpoint_deg', [0.0, 86.0, 0.0], '85')):
+        with pytest.raises(ScenarioError, match=match):
+            scenario_from_mapping(dict(base, **{key: value}), 'here.yaml')

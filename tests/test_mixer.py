@@ -114,3 +114,45 @@ def test_signs_of_the_allocation():
     assert w[2] > hover > w[0]
     w = mixer.mix(thrust, 0.0, 0.0, 0.001).rotor_speeds
     assert w[0] > hover and w[2] > hover and w[1] < hover and w[3] < hover
+
+
+@settings(max_examples=200, deadline=None)
+@given(thrust=st.floats(0.0, 25.0), u1=st.floats(-3.0, 3.0), u2=st.floats(-3.0, 3.0),
+       u3=st.floats(-0.3, 0.3))
+def test_desaturation_keeps_roll_and_pitch_before_thrust_and_yaw(thrust, u1, u2, u3):
+    """Saturated: within limits; roll/pitch given in full when they fit the motors' range."""
+    mixer = Mixer(VEHICLE)
+    b = mixer.b
+    out = mixer.mix(thrust, u1, u2, u3)
+    low, high = mixer.min_speed ** 2, mixer.max_speed ** 2
+    assert all(low * (1 - 1e-12) <= w * w <= high * (1 + 1e-12) for w in out.rotor_speeds)
+    t, v1, v2, v3 = allocation(VEHICLE, out.rotor_speeds)
+    assert out.achieved == pytest.approx((t, v1, v2, v3), rel=1e-9, abs=1e-9)
+    if not out.saturated:
+        assert out.axis_saturation == (0, 0, 0)
+        return
+    if max(abs(u1), abs(u2)) / b <= (high - low) * (1 - 1e-9):
+        # Roll and pitch fit: the collective moved instead, they are given exactly.
+        assert v1 == pytest.approx(u1, abs=1e-9) and v2 == pytest.approx(u2, abs=1e-9)
+        assert out.axis_saturation[:2] == (0, 0)
+    else:
+        # Scaled together: the direction of (U1, U2) is kept.
+        assert v1 * u2 == pytest.approx(v2 * u1, abs=1e-9)
+    # Yaw is only ever reduced toward zero, never reversed or increased.
+    assert v3 * u3 >= -1e-15 and abs(v3) <= abs(u3) * (1 + 1e-9) + 1e-15
+    # The signs say which way each input was cut (what an integrator's anti-windup needs).
+    for want, got, sign in zip((u1, u2, u3), (v1, v2, v3), out.axis_saturation):
+        assert (sign == 1 and want > got) or (sign == -1 and want < got) or (
+            sign == 0 and abs(want - got) < 1e-6)
+
+
+def test_saturated_upside_down_thrust_leaves_roll_authority():
+    """Tilt compensation at its cap (2.76 m g) saturates every rotor: thrust gives way to roll."""
+    mixer = Mixer(VEHICLE)
+    thrust = VEHICLE.mass * VEHICLE.gravity / math.cos(1.2)
+    out = mixer.mix(thrust, -0.3, 0.0, 0.0)
+    assert out.saturated
+    t, v1, v2, v3 = allocation(VEHICLE, out.rotor_speeds)
+    assert v1 == pytest.approx(-0.3, rel=1e-9) and abs(v2) < 1e-9 and abs(v3) < 1e-12
+    assert t < thrust
+    assert out.axis_saturation == (0, 0, 0)

@@ -23,6 +23,7 @@ class FuzzyLyapunovLaw:
     """Body torques from three fuzzy systems (roll, pitch, yaw)."""
 
     name = 'fuzzy'
+    lyapunov_layout = 'per_axis'
 
     def __init__(self, vehicle: VehicleParameters,
                  systems: Optional[Mapping[str, FuzzySystem]] = None,
@@ -37,6 +38,9 @@ class FuzzyLyapunovLaw:
         self.pitch_system = systems['pitch']
         self.yaw_system = systems['yaw']
         self.no_rule_fired = 0
+
+    def reset(self) -> None:
+        """Stateless: nothing to reset on a switch to this law."""
 
     def errors(self, state: AttitudeState, reference: AttitudeReference
                ) -> tuple[tuple[float, float, float], tuple[float, float, float]]:

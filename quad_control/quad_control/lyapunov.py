@@ -44,12 +44,16 @@ class LyapunovLaw:
     """Body torques from the attitude error and body rates."""
 
     name = 'lyapunov'
+    lyapunov_layout = 'per_axis'
 
     def __init__(self, vehicle: VehicleParameters,
                  gains: Sequence[float] = DEFAULT_GAINS) -> None:
         self.vehicle = vehicle
         self.stiffness = (vehicle.inertia_xx, vehicle.inertia_yy, vehicle.inertia_zz)
         self.set_gains(gains)
+
+    def reset(self) -> None:
+        """Stateless: nothing to reset on a switch to this law."""
 
     def set_gains(self, gains: Sequence[float]) -> None:
         """Change k1, k2, k3 (validated)."""

@@ -104,7 +104,8 @@ def run_in_process(scenario: Scenario, bag_path: str) -> None:
         simulation.disturbances = DisturbanceSchedule([scenario.disturbance])
     controller = AttitudeController(load_vehicle(scenario.controller_vehicle_file),
                                     scenario.controller, scenario.gains,
-                                    fuzzy_file=scenario.fuzzy_file)
+                                    fuzzy_file=scenario.fuzzy_file,
+                                    law_parameters=scenario.law_parameters)
     started = time.monotonic()
 
     def progress(done: int, total: int) -> None:

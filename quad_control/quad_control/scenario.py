@@ -12,7 +12,8 @@ import math
 import os
 from typing import Any, Mapping, Optional
 
-from quad_control.attitude_controller import LAWS
+from quad_control.attitude_controller import LAWS, split_law_parameters, TABLE_LAWS
+from quad_control.laws.parameters import defaults, validated
 from quad_control.reference import (PAPER_TRACKING, ReferenceGenerator, SampledTrajectory,
                                     sinusoid_trajectory)
 from quad_plant.disturbance import TorquePulse
@@ -25,7 +26,11 @@ ANALYSES = ('step', 'tracking')
 KEYS = {'name', 'description', 'vehicle', 'controller_vehicle', 'controller', 'gains',
         'fuzzy_file', 'mode', 'time_mode', 'physics_step', 'control_rate', 'duration',
         'initial_attitude_deg', 'setpoint_deg', 'trajectory', 'disturbance', 'analysis',
-        'paper'}
+        'paper', 'parameters'}
+#: Initial roll and pitch may be anything the plant's quaternion model takes; setpoints
+#: and trajectories stay within this (the controller clamps them to max_tilt anyway).
+INITIAL_TILT_LIMIT = 180.0
+REFERENCE_TILT_LIMIT = 85.0
 
 
 class ScenarioError(ValueError):
@@ -56,6 +61,9 @@ class Scenario:
     analysis: str
     transient: float
     paper: Mapping[str, float] = field(default_factory=dict)
+    #: law table parameters by full name (``pid.roll_rate_p``), as the controller node
+    #: declares them; empty = every law's defaults
+    law_parameters: Mapping[str, float] = field(default_factory=dict)
 
     @property
     def control_period(self) -> float:
@@ -180,8 +188,8 @@ def scenario_from_mapping(data: Any, path: str) -> Scenario:
         raise _fail(path, 'control_rate', f'{control_rate}: 1/control_rate must be a '
                     f'multiple of physics_step {physics_step}')
     duration = _number(data, 'duration', path, None, 0.0, 3600.0)
-    initial = _triple(data, 'initial_attitude_deg', path, [0.0, 0.0, 0.0], 85.0)
-    setpoint = _triple(data, 'setpoint_deg', path, None, 85.0)
+    initial = _triple(data, 'initial_attitude_deg', path, [0.0, 0.0, 0.0], INITIAL_TILT_LIMIT)
+    setpoint = _triple(data, 'setpoint_deg', path, None, REFERENCE_TILT_LIMIT)
     trajectory = data.get('trajectory')
     if trajectory is not None:
         if not isinstance(trajectory, Mapping):
@@ -191,7 +199,8 @@ def scenario_from_mapping(data: Any, path: str) -> Scenario:
             raise _fail(path, 'trajectory.preset', f'{trajectory.get("preset")!r} must be '
                         'paper')
         if trajectory.get('preset') is None:
-            _triple(trajectory, 'amplitude_deg', path, None, 85.0, 'trajectory.')
+            _triple(trajectory, 'amplitude_deg', path, None, REFERENCE_TILT_LIMIT,
+                    'trajectory.')
             _triple(trajectory, 'frequency', path, None, None, 'trajectory.')
             if 'amplitude_deg' not in trajectory or 'frequency' not in trajectory:
                 raise _fail(path, 'trajectory', 'needs amplitude_deg and frequency (or '
@@ -223,6 +232,7 @@ def scenario_from_mapping(data: Any, path: str) -> Scenario:
     if not isinstance(paper, Mapping) or not all(
             isinstance(v, (int, float)) and not isinstance(v, bool) for v in paper.values()):
         raise _fail(path, 'paper', 'must map metric names to numbers')
+    law_parameters = _law_parameters(data.get('parameters'), path)
     description = data.get('description', '')
     return Scenario(
         name=name, path=path, description=str(description), vehicle_file=vehicle,
@@ -234,7 +244,26 @@ def scenario_from_mapping(data: Any, path: str) -> Scenario:
         setpoint=(None if setpoint is None
                   else tuple(math.radians(v) for v in setpoint)),  # type: ignore
         trajectory=trajectory, disturbance=disturbance, analysis=kind, transient=transient,
-        paper={k: float(v) for k, v in paper.items()})
+        paper={k: float(v) for k, v in paper.items()}, law_parameters=law_parameters)
+
+
+def _law_parameters(value: Any, path: str) -> dict[str, float]:
+    """Validate ``parameters:`` (law table names to numbers) against the laws' tables."""
+    if value is None:
+        return {}
+    if not isinstance(value, Mapping):
+        raise _fail(path, 'parameters', 'must map law parameter names (pid.roll_rate_p, ...) '
+                    'to numbers')
+    try:
+        grouped = split_law_parameters(value)
+        checked: dict[str, float] = {}
+        for law, updates in grouped.items():
+            specs = TABLE_LAWS[law].PARAMETERS
+            merged = validated(specs, defaults(specs), updates)
+            checked.update({name: merged[name] for name in updates})
+    except ValueError as error:
+        raise _fail(path, 'parameters', str(error)) from None
+    return checked
 
 
 def load_scenario(path: str) -> Scenario:

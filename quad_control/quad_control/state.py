@@ -8,14 +8,19 @@ DDS run see bit-identical inputs.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Optional, Sequence
 
-from quad_plant.attitude import euler_from_quaternion
+from quad_plant.attitude import euler_from_quaternion, normalized_quaternion
 
 
 @dataclass(frozen=True)
 class AttitudeState:
-    """ZYX Euler angles [rad] and body rates [rad/s] at ``time`` [s]."""
+    """
+    ZYX Euler angles [rad] and body rates [rad/s] at ``time`` [s].
+
+    ``orientation`` is the unit quaternion (x, y, z, w) the angles came from, when they
+    came from one: laws on SO(3) use it, as it has no singularity at pitch +-90 degrees.
+    """
 
     time: float
     roll: float
@@ -24,6 +29,7 @@ class AttitudeState:
     p: float
     q: float
     r: float
+    orientation: Optional[tuple[float, float, float, float]] = None
 
     @property
     def angles(self) -> tuple[float, float, float]:
@@ -46,4 +52,5 @@ def state_from_imu(time_ns: int, orientation: Sequence[float],
     """
     roll, pitch, yaw = euler_from_quaternion(*orientation)
     p, q, r = angular_velocity
-    return AttitudeState(time_ns * 1e-9, roll, pitch, yaw, float(p), float(q), float(r))
+    return AttitudeState(time_ns * 1e-9, roll, pitch, yaw, float(p), float(q), float(r),
+                         normalized_quaternion(*(float(v) for v in orientation)))
