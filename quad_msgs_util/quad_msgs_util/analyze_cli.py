@@ -19,16 +19,12 @@ from pathlib import Path
 import sys
 from typing import Any, Sequence
 
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, no usage dump
-        sys.stderr.write(f'analyze: error: {message}\n')
-        sys.exit(2)
+from quad_msgs_util.cli_parser import OneLineErrorParser
 
 
 def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser of ``analyze``."""
-    p = _Parser(prog='analyze', description='Analyse attitude-control bags.')
+    p = OneLineErrorParser(prog='analyze', description='Analyse attitude-control bags.')
     p.add_argument('bags', nargs='+', metavar='BAG', help='bag directories or .mcap/.db3 files')
     p.add_argument('-o', '--outdir', help='output directory (default: <first bag>_analysis)')
     g = p.add_mutually_exclusive_group()

@@ -39,17 +39,12 @@ from quad_msgs_util.bag_writer import (
     recoverable_counts,
     STORAGE_CHOICES,
 )
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, no usage dump
-        sys.stderr.write(f'record: error: {message}\n')
-        sys.exit(2)
+from quad_msgs_util.cli_parser import OneLineErrorParser
 
 
 def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser of ``record``."""
-    p = _Parser(prog='record', description='Record ROS 2 topics into a rosbag2 bag.')
+    p = OneLineErrorParser(prog='record', description='Record ROS 2 topics into a rosbag2 bag.')
     p.add_argument('topics', nargs='*', metavar='TOPIC', help='topics to record')
     p.add_argument('-o', '--output', help='bag directory to create (must not exist); with '
                    '--recover: write the recovered bag there and leave BAG as it is')
