@@ -161,6 +161,25 @@ class _SecondOrderGust:
         stationary = q * np.array([[1.0 / b, 1.0 / b ** 2], [1.0 / b ** 2, 2.0 / b ** 3]])
         self.stationary_factor = np.linalg.cholesky(stationary)
 
+    # Element-wise (no matmul) so that every vehicle of a batch gets the bits it gets alone.
+    @staticmethod
+    def correlate(factor: np.ndarray, normals: np.ndarray) -> np.ndarray:
+        """Return ``normals @ factor.T`` for a lower-triangular 2x2 ``factor``, per row."""
+        n1, n2 = normals[:, 0], normals[:, 1]
+        return np.stack([factor[0, 0] * n1, factor[1, 0] * n1 + factor[1, 1] * n2], axis=1)
+
+    def propagate(self, state: np.ndarray, normals: np.ndarray) -> np.ndarray:
+        """Advance the (n, 2) states one step with (n, 2) standard normals."""
+        t = self.transition
+        x1, x2 = state[:, 0], state[:, 1]
+        noise = self.correlate(self.step_factor, normals)
+        return np.stack([t[0, 0] * x1 + noise[:, 0],
+                         t[1, 0] * x1 + t[1, 1] * x2 + noise[:, 1]], axis=1)
+
+    def measure(self, state: np.ndarray) -> np.ndarray:
+        """Gust velocity (n,) of the (n, 2) states."""
+        return self.output[0] * state[:, 0] + self.output[1] * state[:, 1]
+
 
 class WindField:
     """
@@ -197,8 +216,8 @@ class WindField:
         self._w = _SecondOrderGust(sw, lw, p.airspeed, physics_step)
         start = np.stack([g.standard_normal(DRAWS_PER_STEP) for g in self._generators])
         self._u = su * start[:, 0]
-        self._xv = start[:, 1:3] @ self._v.stationary_factor.T
-        self._xw = start[:, 3:5] @ self._w.stationary_factor.T
+        self._xv = self._v.correlate(self._v.stationary_factor, start[:, 1:3])
+        self._xw = self._w.correlate(self._w.stationary_factor, start[:, 3:5])
         self.gust = self._gust_components()
 
     @classmethod
@@ -208,17 +227,21 @@ class WindField:
         return cls(config, physics_step, [model_generator(seed, vehicle_index, 'wind')])
 
     def _gust_components(self) -> np.ndarray:
-        return np.stack([self._u, self._xv @ self._v.output, self._xw @ self._w.output], axis=1)
+        return np.stack([self._u, self._v.measure(self._xv), self._w.measure(self._xw)], axis=1)
 
     @property
     def velocity(self) -> np.ndarray:
         """Return the wind velocity now, world ENU (n, 3) [m/s]."""
-        return self.mean + self.gust @ self.axes.T
+        # Written out, not as a matrix product: BLAS may round a batch of n differently from
+        # a batch of 1, and a vehicle must get the same bits alone and in a batch.
+        g, axes = self.gust, self.axes
+        return self.mean + g[:, 0:1] * axes[:, 0] + g[:, 1:2] * axes[:, 1] \
+            + g[:, 2:3] * axes[:, 2]
 
     def _advance(self, draws: np.ndarray) -> None:
         self._u = self._phi_u * self._u + self._noise_u * draws[:, 0]
-        self._xv = self._xv @ self._v.transition.T + draws[:, 1:3] @ self._v.step_factor.T
-        self._xw = self._xw @ self._w.transition.T + draws[:, 3:5] @ self._w.step_factor.T
+        self._xv = self._v.propagate(self._xv, draws[:, 1:3])
+        self._xw = self._w.propagate(self._xw, draws[:, 3:5])
         self.gust = self._gust_components()
 
     def step(self) -> np.ndarray:
