@@ -12,7 +12,7 @@ from quad_plant.realism.imu import imu_covariances, ImuConfig, ImuNoise, ImuPipe
 from quad_plant.realism.orientation import OrientationConfig
 from quad_plant.realism.streams import model_generators
 
-#: A MEMS IMU of the MPU-9250 class, Kalibr units (rad/s/sqrt(Hz), rad/s^2/sqrt(Hz), ...).
+#: The ADIS16448 of the EuRoC datasets (Kalibr's example imu.yaml), plus turn-on biases.
 MEMS = ImuConfig(gyroscope_noise_density=1.7e-4, gyroscope_random_walk=1.9e-5,
                  gyroscope_turn_on_bias_sigma=0.01, accelerometer_noise_density=2.0e-3,
                  accelerometer_random_walk=3.0e-3, accelerometer_turn_on_bias_sigma=0.05)
