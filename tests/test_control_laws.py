@@ -352,3 +352,12 @@ def test_geometric_on_the_full_plant(case):
     assert psi[0] == pytest.approx(1.0 - math.cos(math.radians(errors[0])), abs=1e-9)
     if monotone:
         assert np.diff(psi).max() <= 1e-12
+
+
+def test_docs_tables_are_the_parameter_tables():
+    """docs/CONTROLLERS.md shows each law's table exactly as the code defines it."""
+    from quad_control.laws import geometric, lqr, pid
+    from quad_control.laws.parameters import markdown_table
+    text = (Path(__file__).resolve().parents[1] / 'docs' / 'CONTROLLERS.md').read_text()
+    for module in (pid, lqr, geometric):
+        assert markdown_table(module.PARAMETERS) in text, module.__name__

@@ -10,7 +10,9 @@ Controller speed: the fuzzy engine against scikit-fuzzy, and the Lyapunov law an
   outputs over every point scikit-fuzzy evaluated is reported (absolute and as a fraction of
   the output range). Target: <= 20 us and >= 300x.
 * Lyapunov: microseconds per ``LyapunovLaw.torques`` and per full ``AttitudeController.update``
-  (law + thrust + mixer + V and dV/dt) for both laws (no reference tool: information).
+  (law + thrust + mixer + V and dV/dt) for every law: lyapunov, fuzzy, pid, lqr, geometric
+  (no reference tool: information), and per ``torques`` call of the pid, lqr and geometric
+  laws alone (the same random states; PID's states advance in time, so it integrates).
 
 Usage: python tests/benchmarks/bench_controllers.py [--quick] [--json PATH]
 """
@@ -31,6 +33,7 @@ benchlib.use_source_tree()
 import bench_fuzzy  # noqa: E402, I100  (after the path set-up)
 
 AXES = ('roll', 'pitch', 'yaw')
+LAW_NAMES = ('lyapunov', 'fuzzy', 'pid', 'lqr', 'geometric')
 SK_RESOLUTION = 2001
 TARGET_US = 20.0
 TARGET_RATIO = 300.0
@@ -126,7 +129,7 @@ def bench_fuzzy_engines(quick: bool) -> dict[str, Any]:
 
 
 def bench_lyapunov(quick: bool) -> dict[str, Any]:
-    """Time LyapunovLaw.torques and per AttitudeController.update (both laws)."""
+    """Time the laws' torques and AttitudeController.update for every law."""
     from quad_control.attitude_controller import AttitudeController
     from quad_control.lyapunov import LyapunovLaw
     from quad_control.reference import AttitudeReference
@@ -139,8 +142,16 @@ def bench_lyapunov(quick: bool) -> dict[str, Any]:
                             rng.uniform(-math.pi, math.pi), rng.uniform(-2, 2),
                             rng.uniform(-2, 2), rng.uniform(-2, 2)) for i in range(n)]
     reference = AttitudeReference(0.1, -0.05, 0.3)
+    from quad_control.attitude_controller import LAWS
+    from quad_control.laws.geometric import GeometricLaw
+    from quad_control.laws.lqr import LqrLaw
+    from quad_control.laws.pid import PidLaw
+    from quad_plant.attitude import quaternion_from_euler
+    states = [AttitudeState(s.time, s.roll, s.pitch, s.yaw, s.p, s.q, s.r,
+                            quaternion_from_euler(s.roll, s.pitch, s.yaw)) for s in states]
     law = LyapunovLaw(vehicle)
-    controllers = {name: AttitudeController(vehicle, name) for name in ('lyapunov', 'fuzzy')}
+    controllers = {name: AttitudeController(vehicle, name) for name in LAWS}
+    laws = {'pid': PidLaw(vehicle), 'lqr': LqrLaw(vehicle), 'geometric': GeometricLaw(vehicle)}
 
     def time_calls(fn: Any) -> float:
         t0 = time.perf_counter()
@@ -149,13 +160,15 @@ def bench_lyapunov(quick: bool) -> dict[str, Any]:
         return (time.perf_counter() - t0) / n
 
     candidates = {'lyapunov_torques': law.torques,
-                  'update_lyapunov': controllers['lyapunov'].update,
-                  'update_fuzzy': controllers['fuzzy'].update}
+                  **{f'{name}_torques': laws[name].torques for name in laws},
+                  **{f'update_{name}': controllers[name].update for name in LAWS}}
     samples: dict[str, list[float]] = {k: [] for k in candidates}
     for fn in candidates.values():
         fn(states[0], reference)
     for _ in range(reps):
         for key, fn in candidates.items():
+            laws['pid'].reset()
+            controllers['pid'].laws['pid'].reset()
             samples[key].append(time_calls(fn))
     return {'repetitions': reps, 'calls_per_repetition': n,
             **{f'{k}_us': benchlib.median(v) * 1e6 for k, v in samples.items()},
@@ -182,10 +195,13 @@ def collect(quick: bool = False) -> dict[str, Any]:
                            if 'max_abs_diff' in fz else '')),
         benchlib.row('lyapunov.us_per_torques', 'LyapunovLaw.torques', 'us',
                      ly['lyapunov_torques_us']),
-        benchlib.row('controller.us_per_update.lyapunov', 'AttitudeController.update, lyapunov',
-                     'us', ly['update_lyapunov_us']),
-        benchlib.row('controller.us_per_update.fuzzy', 'AttitudeController.update, fuzzy',
-                     'us', ly['update_fuzzy_us']),
+        *(benchlib.row(f'{name}.us_per_torques', f'{label}.torques', 'us',
+                       ly[f'{name}_torques_us'])
+          for name, label in (('pid', 'PidLaw'), ('lqr', 'LqrLaw'),
+                              ('geometric', 'GeometricLaw'))),
+        *(benchlib.row(f'controller.us_per_update.{name}',
+                       f'AttitudeController.update, {name}', 'us', ly[f'update_{name}_us'])
+          for name in LAW_NAMES),
     ]
     return {'rows': rows, 'details': {'fuzzy': fz, 'lyapunov': ly}}
 

@@ -2,8 +2,10 @@
 Plant speed: our RK4 step of the full model against RotorPy 3.0's Multirotor, same run.
 
 Ours: ``Simulation.advance_steps`` of the OS4 (share/quad_plant/config/os4.yaml), 1 ms physics
-step, hover voltage held on the four motors, in attitude mode (test stand, 10 states) and in
-free flight (16 states, BEMT inflow refreshed every step).
+step, hover voltage held on the four motors, in attitude mode (test stand, 11 states with the
+default quaternion attitude) and in free flight (17 states, BEMT inflow refreshed every step);
+also the Euler-angle attitude model of the first releases (attitude mode, 10 states), for the
+cost of the quaternion (information).
 
 Reference: ``rotorpy.vehicles.multirotor.Multirotor.step`` over 1 ms with constant motor-speed
 commands (``cmd_motor_speeds``, its default integrator: scipy ``solve_ivp`` RK45, aero on).
@@ -79,9 +81,9 @@ def _rotorpy_stepper(params: dict[str, Any], hover: float):
     return run, box
 
 
-def _ours_stepper(vehicle: Any, mode: str):
+def _ours_stepper(vehicle: Any, mode: str, attitude_model: str = 'quaternion'):
     from quad_plant.simulation import Simulation
-    sim = Simulation(vehicle, mode, physics_step=STEP)
+    sim = Simulation(vehicle, mode, physics_step=STEP, attitude_model=attitude_model)
     volts = [sim.hover_voltage] * 4
 
     def run(n: int) -> float:
@@ -101,6 +103,8 @@ def collect(quick: bool = False) -> dict[str, Any]:
     states: dict[str, Any] = {}
     for mode in ('attitude', 'free_flight'):
         runners[mode], states[mode] = _ours_stepper(vehicle, mode)
+    runners['attitude_euler'], states['attitude_euler'] = _ours_stepper(vehicle, 'attitude',
+                                                                        'euler')
     details: dict[str, Any] = {'vehicle': vehicle.name, 'physics_step_s': STEP,
                                'repetitions': reps, 'steps_per_repetition_ours': n_ours,
                                'steps_per_repetition_rotorpy': n_theirs}
@@ -129,7 +133,7 @@ def collect(quick: bool = False) -> dict[str, Any]:
         rotorpy_error = f'RotorPy unavailable: {type(error).__name__}: {error}'
         details['rotorpy_error'] = rotorpy_error
         print(rotorpy_error, file=sys.stderr)
-    order = ['attitude', 'rotorpy_os4', 'free_flight', 'rotorpy_crazyflie']
+    order = ['attitude', 'rotorpy_os4', 'free_flight', 'rotorpy_crazyflie', 'attitude_euler']
     order = [k for k in order if k in runners]
     samples: dict[str, list[float]] = {k: [] for k in order}
     for k in order:  # warm-up: first calls, caches, lazy imports
@@ -141,7 +145,7 @@ def collect(quick: bool = False) -> dict[str, Any]:
     details['us_per_step_median'] = per_step
     details['us_per_step_samples'] = {k: [x * 1e6 for x in v] for k, v in samples.items()}
     details['final_altitude_m'] = {
-        'free_flight': states['free_flight'].state[12],
+        'free_flight': states['free_flight'].snapshot().position[2],
         **({'rotorpy_os4': float(states['rotorpy_os4']['state']['x'][2])}
            if 'rotorpy_os4' in states else {})}
 
@@ -163,6 +167,10 @@ def collect(quick: bool = False) -> dict[str, Any]:
             STEP / (per_step[mode] * 1e-6),
             STEP / (ref * 1e-6) if ref else None, ref_name, lower_is_better=False,
             target='>= 50x', check=ratio_ok))
+    rows.append(benchlib.row(
+        'plant.us_per_step.attitude_euler', 'plant RK4 step, attitude, Euler model', 'us',
+        per_step['attitude_euler'], per_step['attitude'], 'quaternion model',
+        lower_is_better=True, note='ratio > 1: the Euler model is faster'))
     if 'rotorpy_crazyflie' in per_step:
         details['rotorpy_crazyflie_vs_os4'] = per_step['rotorpy_crazyflie'] / ref
     return {'rows': rows, 'details': details}

@@ -55,7 +55,7 @@ PARAMETERS = (
     ParameterSpec('geometric.k_omega', float, 10.0, 0.01, 200.0, '1/s',
                   'angular velocity gain k_Omega (the matrix gain is k_Omega J)'),
     ParameterSpec('geometric.antipodal_floor', float, 0.5, 0.0, 1.0, '',
-                  'least |e_R| used beyond 90 degrees of error, so that a 180 degree error '
+                  'least norm of e_R used beyond 90 degrees of error, so that a 180 degree error '
                   '(upside down) is left; 0 = Lee verbatim'),
 )
 
