@@ -19,7 +19,8 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- rosbags has no rosdep key: it comes from PyPI (requirements/runtime.txt) -->
+  <!-- rosbags and mcap (Foxglove's MCAP library, writes the bags) have no rosdep key:
+       both come from PyPI (requirements/runtime.txt, versions in constraints.txt) -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
