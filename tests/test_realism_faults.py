@@ -68,6 +68,10 @@ def test_scales_follow_start_and_end_in_whole_steps():
     assert schedule.scales(1500).torque.tolist() == [0.5, 1.0, 0.0, 1.0]
     assert schedule.scales(10 ** 9).torque.tolist() == [1.0, 1.0, 0.0, 1.0]
     assert [f.kind for f in schedule.active(1250)] == ['efficiency', 'efficiency', 'dead']
+    # By time: a fault is in force from its start instant to just before its end.
+    assert [f.kind for f in schedule.active_at(1.2)] == ['efficiency', 'efficiency', 'dead']
+    assert schedule.scales_at(0.4999).healthy and not schedule.scales_at(0.5).healthy
+    assert schedule.scales_at(1.5).torque.tolist() == [0.5, 1.0, 0.0, 1.0]
 
 
 def test_events_are_listed_in_time_order_for_the_node_to_report():

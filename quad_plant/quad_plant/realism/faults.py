@@ -151,6 +151,18 @@ class FaultSchedule:
     def _ns(self, step: int) -> int:
         return round(step * self.physics_step * 1e9)
 
+    def step_at(self, time: float) -> int:
+        """Physics step in force at simulated ``time`` [s] (the last step started by then)."""
+        return math.floor(time / self.physics_step + 1e-9)
+
+    def active_at(self, time: float) -> list[MotorFault]:
+        """Faults in force at simulated ``time`` [s] (see :meth:`active`)."""
+        return self.active(self.step_at(time))
+
+    def scales_at(self, time: float) -> 'FaultScales':
+        """Scales in force at simulated ``time`` [s] (see :meth:`scales`)."""
+        return self.scales(self.step_at(time))
+
     def active(self, step: int) -> list[MotorFault]:
         """Faults in force at physics step ``step``."""
         return [f for f, (a, b) in zip(self.faults, self._windows) if a <= step < b]
