@@ -1,9 +1,11 @@
 """
 Shared pytest fixtures: ROS isolation, install-space paths and markers.
 
-- At import (before any test module can import rclpy) DDS discovery is confined to this host
-  (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) and the pytest process gets a ROS_DOMAIN_ID if
-  it has none.
+- At import (before any test module can import rclpy) DDS is confined to this host:
+  discovery with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, the transports with our Fast DDS
+  profile (shared memory + loopback UDP, tests/dds_profile.py; ``QUAD_DDS_CONFINE=0`` opts out,
+  only for tests that need a network between namespaces), and the pytest process gets a
+  ROS_DOMAIN_ID if it has none.
 - ``ros_env`` gives each test a copy of os.environ with its own ROS_DOMAIN_ID (1..101, never
   the pytest process's own) and the colcon install space on the paths, for subprocesses.
 - ``install_exe(pkg, exe)`` is the path of an installed executable, install/<pkg>/lib/<pkg>/<exe>.
@@ -17,6 +19,7 @@ import itertools
 import os
 import sys
 
+import dds_profile
 import pytest
 
 REPO_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -33,6 +36,7 @@ DOMAIN_MAX = 101
 # Session-level guard: set before anything in the test session initialises DDS.
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.pop('ROS_STATIC_PEERS', None)
+dds_profile.confine(os.environ)
 if not os.environ.get('ROS_DOMAIN_ID'):
     os.environ['ROS_DOMAIN_ID'] = str(DOMAIN_MIN + os.getpid() % (DOMAIN_MAX - DOMAIN_MIN + 1))
 
@@ -126,13 +130,16 @@ def ros_env(ros_domain_id):
     """
     Return an environment dict for ROS subprocesses of this test.
 
-    A copy of os.environ with the test's own ROS_DOMAIN_ID, LOCALHOST discovery and the install
-    space on AMENT_PREFIX_PATH / PYTHONPATH / PATH. In-process nodes join the same domain with
+    A copy of os.environ with the test's own ROS_DOMAIN_ID, LOCALHOST discovery, the Fast DDS
+    profile that keeps the transports on this host (``dds_profile.unconfined(env)`` is the
+    explicit opt-out) and the install space on AMENT_PREFIX_PATH / PYTHONPATH / PATH.
+    In-process nodes join the same domain with
     ``rclpy.init(domain_id=int(ros_env['ROS_DOMAIN_ID']))``.
     """
     env = dict(os.environ)
     env['ROS_DOMAIN_ID'] = str(ros_domain_id)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    dds_profile.confine(env)
     env.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
     env.setdefault('ROS_LOG_DIR', os.path.join(REPO_ROOT, 'log', 'ros'))
     env.setdefault('MPLBACKEND', 'Agg')

@@ -8,6 +8,8 @@ inside the namespaces only, loopback up; nothing touches the host's own interfac
 
 Discovery stays ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST with ROS_STATIC_PEERS = the other
 namespace's veth address (unicast only, no multicast route needed; the test's own ROS_DOMAIN_ID).
+The processes opt out of the Fast DDS profile that confines every other test to shared memory
+and loopback (``dds_profile.unconfined``): this test needs DDS over the veth link.
 It cuts the link (``ip link set ... down``) for 2 s and restores it. Shown:
 
 - the plant's failsafe fires (log and /diagnostics WARN) and the controller reports the state
@@ -32,6 +34,7 @@ import subprocess
 import time
 from typing import Any
 
+import dds_profile
 import numpy as np
 import pytest
 import ros_processes
@@ -105,8 +108,9 @@ def test_network_cut_failsafes_fire_and_recover(launcher: Any, ros_env: dict[str
     link = VethPair()
     try:
         link.create()
-        env_p = dict(ros_env, ROS_STATIC_PEERS=link.controller_ip)
-        env_c = dict(ros_env, ROS_STATIC_PEERS=link.plant_ip)
+        network = dds_profile.unconfined(ros_env)  # DDS must cross the veth link
+        env_p = dict(network, ROS_STATIC_PEERS=link.controller_ip)
+        env_c = dict(network, ROS_STATIC_PEERS=link.plant_ip)
         plant = launcher.start('plant', link.argv(link.plant_ns, [
             install_exe('quad_plant', 'plant_node'), '--ros-args', '-p',
             f'publish_rate:={RATE}']), env_p)

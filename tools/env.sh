@@ -2,7 +2,14 @@
 #  - activates .venv (made by tools/bootstrap.sh / `make setup`),
 #  - puts the venv prefix on AMENT_PREFIX_PATH (the message and rclpy wheels register in
 #    <venv>/share/ament_index), then sources install/setup.bash (our three packages),
-#  - confines DDS discovery to this host (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST),
+#  - puts every package's executables (install/<pkg>/lib/<pkg>) on PATH, so that
+#    `run_scenario`, `record`, `analyze`, `attitude_sim`, ... run by name (as `ros2 run` would),
+#  - confines DDS to this host: discovery (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) and the
+#    transports (FASTRTPS_DEFAULT_PROFILES_FILE and FASTDDS_DEFAULT_PROFILES_FILE, read by Fast
+#    DDS 2.x and 3.x, = share/quad_msgs_util/config/fastdds_localhost.xml: shared memory and
+#    loopback UDP only; LOCALHOST alone still lets a peer that names this host in its
+#    ROS_STATIC_PEERS in). QUAD_DDS_CONFINE=0 leaves the profile out (and unsets both),
+#    for DDS between hosts or network namespaces;
 #  - keeps the caller's ROS_DOMAIN_ID, else picks one in 1..100 from this shell's pid,
 #  - defaults RMW_IMPLEMENTATION=rmw_fastrtps_cpp, ROS_LOG_DIR=log/ros, MPLBACKEND=Agg
 #    (each only when unset).
@@ -34,7 +41,27 @@ else
   echo "tools/env.sh: no install/setup.bash yet: run 'make setup' to build the packages" >&2
 fi
 
+# Executables by name: install/<pkg>/lib/<pkg> of each package, once.
+for _quad_bin in "$_quad_root"/install/*/lib/*/; do
+  _quad_bin="${_quad_bin%/}"
+  _quad_pkg="${_quad_bin#"$_quad_root"/install/}"
+  [ "${_quad_pkg%%/*}" = "${_quad_bin##*/}" ] || continue  # lib/<same pkg> only, not lib/python3.x
+  case ":$PATH:" in
+    *":$_quad_bin:"*) ;;
+    *) PATH="$_quad_bin:$PATH" ;;
+  esac
+done
+export PATH
+
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+if [ "${QUAD_DDS_CONFINE:-1}" = 0 ]; then
+  unset FASTRTPS_DEFAULT_PROFILES_FILE FASTDDS_DEFAULT_PROFILES_FILE
+else
+  _quad_profile="$_quad_root/install/quad_msgs_util/share/quad_msgs_util/config/fastdds_localhost.xml"
+  [ -f "$_quad_profile" ] || _quad_profile="$_quad_root/quad_msgs_util/config/fastdds_localhost.xml"
+  export FASTRTPS_DEFAULT_PROFILES_FILE="$_quad_profile"
+  export FASTDDS_DEFAULT_PROFILES_FILE="$_quad_profile"
+fi
 if [ -z "${ROS_DOMAIN_ID:-}" ]; then
   export ROS_DOMAIN_ID=$(( $$ % 100 + 1 ))
 fi
@@ -44,4 +71,4 @@ export MPLBACKEND="${MPLBACKEND:-Agg}"
 export QUAD_WS_ROOT="$_quad_root"
 
 [ "$_quad_nounset" = 1 ] && set -u
-unset _quad_root _quad_nounset
+unset _quad_root _quad_nounset _quad_bin _quad_pkg _quad_profile

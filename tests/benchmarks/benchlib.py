@@ -32,6 +32,12 @@ if str(REPO_ROOT / 'tests') not in sys.path:  # child_process.py, shared with th
     sys.path.append(str(REPO_ROOT / 'tests'))
 
 from child_process import ChildProcess  # noqa: E402
+import dds_profile  # noqa: E402
+
+# Every benchmark's DDS stays on this host, its in-process nodes too (this module is imported
+# before any benchmark initialises rclpy): our Fast DDS profile, shared memory + loopback UDP.
+# QUAD_DDS_CONFINE=0 runs them without it, to measure what the profile costs.
+dds_profile.confine(os.environ)
 
 
 def use_source_tree() -> None:
@@ -218,6 +224,7 @@ def ros_env(domain_id: int) -> dict[str, str]:
     env['ROS_DOMAIN_ID'] = str(domain_id)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env.pop('ROS_STATIC_PEERS', None)
+    dds_profile.confine(env)  # the loopback + shared memory profile, unless QUAD_DDS_CONFINE=0
     env['PYTHONUNBUFFERED'] = '1'
     env['RCUTILS_CONSOLE_OUTPUT_FORMAT'] = LOG_FORMAT
     env['RCUTILS_COLORIZED_OUTPUT'] = '0'
