@@ -78,6 +78,10 @@ class BatteryConfig:
         finite_number(f'{KEY}.initial_soc', self.initial_soc, 0.0, 1.0)
         finite_number(f'{KEY}.efficiency', self.efficiency, 0.0, 1.0, strictly_above=True)
         finite_number(f'{KEY}.cutoff_cell_voltage', self.cutoff_cell_voltage, 0.0)
+        for name in ('ocv_soc', 'ocv_cell_voltage'):
+            if not isinstance(getattr(self, name), (list, tuple)):
+                raise RealismConfigError(f'{KEY}.{name} = {getattr(self, name)!r}: must be a '
+                                         'list of numbers')
         soc = vector(f'{KEY}.ocv_soc', self.ocv_soc, len(self.ocv_soc), 0.0)
         volts = vector(f'{KEY}.ocv_cell_voltage', self.ocv_cell_voltage,
                        len(self.ocv_cell_voltage), 0.0)
@@ -101,14 +105,7 @@ class BatteryConfig:
         known_keys(key, data, ('enabled', 'cells', 'capacity', 'internal_resistance',
                                'initial_soc', 'efficiency', 'cutoff_cell_voltage', 'ocv_soc',
                                'ocv_cell_voltage'))
-        values = dict(data)
-        for name in ('ocv_soc', 'ocv_cell_voltage'):
-            if name in values:
-                raw = values[name]
-                if not isinstance(raw, (list, tuple)):
-                    raise RealismConfigError(f'{key}.{name} = {raw!r}: must be a list of numbers')
-                values[name] = tuple(raw)
-        return cls(**values)
+        return cls(**dict(data))
 
     def open_circuit_voltage(self, soc: Any) -> np.ndarray:
         """Pack open-circuit voltage [V] at ``soc`` (linear between the table's points)."""

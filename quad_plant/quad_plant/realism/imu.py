@@ -264,7 +264,7 @@ class ImuPipeline:
         self.estimator = (MahonyFilter(orientation, initial_orientations)
                           if orientation.estimator == 'mahony' else None)
         self.line: DelayLine[ImuSample] = DelayLine(self.delay_steps)
-        self._measured_once = False
+        self._last_step: int | None = None
         self.covariances = imu_covariances(config, self.sample_period)
 
     @classmethod
@@ -284,12 +284,16 @@ class ImuPipeline:
         """Take the sample of step ``step`` from the truth and put it in the delay line."""
         gyro, accel = self.noise.sample(angular_velocity, specific_force)
         truth = _rows('orientation', orientation, self.vehicles, 4)
+        if self._last_step is not None and step <= self._last_step:
+            raise ValueError(f'step = {step}: must be > the previous sample step '
+                             f'{self._last_step}')
         if self.estimator is not None:
-            dt = self.sample_period if self._measured_once else 0.0
+            # The filter integrates over the time since its previous sample (none at first).
+            dt = 0.0 if self._last_step is None else (step - self._last_step) * self.physics_step
             estimate = self.estimator.update(gyro, accel, dt).copy()
         else:
             estimate = truth.copy()
-        self._measured_once = True
+        self._last_step = step
         sample = ImuSample(step, round(step * self.physics_step * 1e9), gyro, accel, estimate)
         self.line.push(step, sample)
         return sample
