@@ -23,8 +23,9 @@ the turn-on sigma. The same for the accelerometer. The bias is a pure random wal
 RotorS' first-order Gauss-Markov bias (with a correlation time) is not modelled.
 
 REP-145 covariances are the discrete white-noise variances, ``sigma^2 / dt`` on the diagonal:
-what one sample scatters about (truth + bias). The bias is left out on purpose, as RotorS does,
-since an estimator that tracks the bias wants the white part only.
+what one sample scatters about (truth + bias). RotorS fills the bare density ``sigma^2``, which
+is not a variance of a sample. The bias is left out (as RotorS does), since an estimator that
+tracks the bias wants the white part only.
 """
 
 from __future__ import annotations
