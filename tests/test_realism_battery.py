@@ -72,6 +72,21 @@ def test_power_load_solves_the_terminal_voltage():
     assert battery.overloaded.all()
 
 
+def test_a_batch_of_packs_equals_packs_alone():
+    config = BatteryConfig(enabled=True, efficiency=0.95)
+    batch = Battery(config, vehicles=3)
+    alone = [Battery(config) for _ in range(3)]
+    loads = np.array([10.0, 80.0, 150.0])
+    for k in range(100):
+        batch.step_power(loads * (1 + 0.01 * k), 0.01)
+        for i, pack in enumerate(alone):
+            pack.step_power([loads[i] * (1 + 0.01 * k)], 0.01)
+    for i, pack in enumerate(alone):
+        a, b = pack.state_fields(), batch.state_fields(i)
+        assert (a.voltage, a.current, a.charge, a.cell_voltage) == \
+            (b.voltage, b.current, b.charge, b.cell_voltage)
+
+
 def test_motor_power_from_the_armature_current_of_eq2():
     motor = OS4.motor
     hover = OS4.hover_rotor_speed

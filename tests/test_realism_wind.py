@@ -112,6 +112,18 @@ def test_rotor_drag_torques_on_the_stand_have_the_closed_form():
     assert damping[0] == pytest.approx([-kz * arm ** 2 * p * (210.0 + 230.0), 0.0, 0.0])
 
 
+def test_batched_drag_equals_drag_of_each_vehicle_alone():
+    drag = DragParameters(body=(5e-3, 5e-3, 1e-2), rotor=(1.19e-4, 2.32e-4), rotor_height=0.03,
+                          centre_of_pressure=(0.01, 0.0, -0.02))
+    rng = np.random.default_rng(1)
+    air, rates = rng.normal(size=(5, 3)), rng.normal(size=(5, 3))
+    speeds = rng.uniform(150.0, 300.0, size=(5, 4))
+    force, torque = drag_wrench(drag, 0.23, air, rates, speeds)
+    for k in range(5):
+        alone = drag_wrench_one(drag, 0.23, air[k], rates[k], speeds[k])
+        assert alone == (tuple(force[k]), tuple(torque[k]))
+
+
 def test_zero_coefficients_give_no_wrench():
     drag = DragParameters()
     assert drag.neutral
