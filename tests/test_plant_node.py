@@ -11,8 +11,9 @@ publisher is given (the decisions themselves are unit-tested in tests/test_plant
   controller) do not release it, a fresh one does;
 - lockstep: /diagnostics is stamped in simulated time; a stalled lockstep stays WARN although
   the watchdog re-publishes, and is OK at the next answer;
-- a second node publishing motor_command: ERROR at once, with the ``refuse`` policy set at run
-  time every command is refused, OK again when it is gone;
+- a second node publishing motor_command: ERROR at once when both send (the writers'
+  publication sequence numbers interleave), with the ``refuse`` policy set at run time every
+  command is refused, OK again when it is gone;
 - run-time parameters: a rejected value keeps the old one, an accepted one reaches the
   supervisor (post-set callback).
 """
@@ -213,6 +214,11 @@ def test_second_command_source_is_an_error(ros_domain_id: int) -> None:
             assert node.supervisor.command_sources == 1 and not node.supervisor.has_news
             rogue = second.create_publisher(JointState, '/motor_command', 10)
             node._count_command_sources()
+            assert node.supervisor.command_sources == 2
+            assert diagnostics(node)[0] == 0, 'a second publisher that never sent'
+            for sequence in (101, 1, 102, 2):  # both send: the writers' numbers interleave
+                node._on_command_with_info(command_bytes(now_ns(node), 7.0),
+                                           {'publication_sequence_number': sequence})
             level, values, _ = diagnostics(node, publish=False)  # published at once
             assert level == 2 and values['command_sources'] == '2', values
             assert node.log.find("'/rogue/controller'", 'error'), node.log.lines

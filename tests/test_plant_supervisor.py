@@ -14,7 +14,8 @@ Every fault is injected with explicit times, so nothing here sleeps or depends o
 - a stalled lockstep is WARN while no command has come for longer than lockstep_timeout, even
   though the watchdog re-publishes, and OK again at the next answer (issue #12 item 8);
 - more than one command source is ERROR; ``refuse`` refuses every command until one is left; a
-  slow controller that answers a re-published state twice is one source (issue #12 item 7);
+  slow controller that answers a re-published state twice is one source, and so is a
+  replacement of a crashed controller that DDS still lists (issue #12 item 7);
 - every string that reaches /diagnostics or the log is capped (issue #12 item 9: a 1 MB joint
   name made a 1,000,121-character ``last_error``);
 - the parameter table: every check, the README table and config/plant.yaml agree with it.
@@ -239,16 +240,27 @@ def test_waiting_for_subscribers_is_no_stall() -> None:
 
 
 # -- command sources ----------------------------------------------------------------------------
+def interleave(s: PlantSupervisor, *starts: int, count: int = 3) -> None:
+    """Commands from writers whose sequence numbers start at ``starts``, interleaved."""
+    for index in range(count):
+        for start in starts:
+            s.note_publication(start + index)
+
+
 def test_second_source_is_an_error_and_warn_applies_both() -> None:
     s = supervisor(multiple_command_sources='warn')
     s.observe_sources(['/controller'])
+    interleave(s, 1000)
     assert s.status(100.0, 0.0).level == OK and not s.take_events()
     s.observe_sources(['/controller', '/uav2/controller'])
-    event = s.take_events()[0]
-    assert event.level == 'error' and '2 motor command sources' in event.text
-    assert "'/uav2/controller'" in event.text and s.diagnostics_due
+    assert s.status(100.0, 0.0).level == OK, 'a second publisher that has not sent yet'
+    interleave(s, 1003, 1)  # both send
+    event = [e for e in s.take_events() if e.level == 'error'][0]
+    assert '2 motor command sources' in event.text and "'/uav2/controller'" in event.text
+    assert s.diagnostics_due and s.conflict
     status = s.status(100.0, 0.0)
     assert status.level == ERROR and status.values['command_sources'] == '2'
+    assert status.values['command_sources_conflict'] == 'true'
     assert command(s, 100.0, volts=7.0) == 'applied'
     s.observe_sources(['/controller'])
     assert s.status(100.0, 0.0).level == OK and s.take_events()[-1].level == 'info'
@@ -258,6 +270,7 @@ def test_refuse_policy_refuses_every_command_until_one_source_is_left() -> None:
     s = supervisor(multiple_command_sources='refuse', command_timeout=0.1)
     assert command(s, 100.0, volts=7.0) == 'applied'
     s.observe_sources(['/a', '/b', '/c'])
+    interleave(s, 50, 1, 700)
     for index in range(5):
         assert command(s, 100.01 * index, volts=9.0) == 'refused'
     assert s.refused_commands == 5 and s.voltages == [7.0] * 4
@@ -268,6 +281,25 @@ def test_refuse_policy_refuses_every_command_until_one_source_is_left() -> None:
     assert command(s, 100.3, volts=6.5) == 'applied' and not s.failsafe_active
 
 
+def test_a_crashed_controller_still_in_the_graph_is_no_conflict() -> None:
+    """SIGKILL leaves the dead writer in the DDS graph for its lease; the new one sends."""
+    s = supervisor(multiple_command_sources='refuse')
+    s.observe_sources(['/controller'])
+    interleave(s, 4000)  # the first controller, then SIGKILL
+    s.observe_sources(['/controller', '/controller'])  # its replacement, the dead one listed
+    interleave(s, 1, count=50)  # one jump back (4002 -> 1), then increasing
+    assert not s.conflict and s.status(100.0, 0.0).level == OK
+    assert command(s, 100.0, volts=6.5) == 'applied', 'the replacement was refused'
+    assert 'one sending so far' in s.take_events()[0].text
+
+
+def test_without_sequence_numbers_the_graph_count_decides() -> None:
+    s = supervisor()
+    s.observe_sources(['/a', '/b'])
+    s.note_publication(None)
+    assert s.conflict and s.status(100.0, 0.0).level == ERROR
+
+
 def test_one_slow_controller_answering_twice_is_one_source() -> None:
     s = supervisor('lockstep', now=10.0, lockstep_timeout=0.5)
     s.observe_sources(['/controller'])
@@ -275,8 +307,10 @@ def test_one_slow_controller_answering_twice_is_one_source() -> None:
     s.state_published(10.0, 0)
     assert s.lockstep_watchdog(10.6, 0.0)  # re-published: the slow controller answers twice
     s.state_published(10.6, 0)
+    s.note_publication(1)
     assert s.on_command(10.7, 0, 0, ROTORS, [6.0] * 4).step
     s.state_published(10.7, 2_000_000)
+    s.note_publication(2)
     assert s.on_command(10.7, 2_000_000, 0, ROTORS, [6.0] * 4).outcome == 'stale'
     assert s.status(10.7, 0.002).level == OK
 
@@ -291,8 +325,9 @@ def test_huge_strings_are_capped_in_status_and_log() -> None:
     assert s.rejected['names'] == 1 and len(s.last_error) <= CAPPED
     s.reject_malformed(huge)
     s.observe_sources([huge, huge])
+    s.note_publication(None)
     events = s.take_events()
-    assert len(events) == 4 and all(len(e.text) <= CAPPED for e in events)
+    assert len(events) == 5 and all(len(e.text) <= CAPPED for e in events)
     status = s.status(100.0, 0.0)
     assert len(status.message) <= CAPPED
     assert all(len(v) <= CAPPED for v in status.values.values())

@@ -14,6 +14,13 @@ ends); the test watches through a ``probe`` node in its own rclpy Context.
   with no traceback; the bag is closed (metadata.yaml) and reads back.
 - SIGKILL of the recorder: after ``record --recover`` everything recorded more than 1 s
   before the kill is in the bag (every IMU message the probe saw up to then).
+- a second controller: the plant's /diagnostics is ERROR (``command_sources: 2``) with one
+  ERROR log line, and OK again once it is gone;
+- commands answering states 0.47-0.49 s old (what a controller resumed after SIGSTOP sends):
+  ignored (``stale_commands``), the failsafe stays until a fresh one;
+- lockstep, controller SIGKILLed: WARN (``lockstep_stalled``) while simulated time stands
+  still, despite the re-publishing, OK with a new controller; every plant /diagnostics is
+  stamped in simulated time.
 
 Measured numbers (latencies, recovery times) are printed; run with ``-s`` to see them.
 """
@@ -259,6 +266,129 @@ def test_plant_sigkill_stale_then_new_plant(launcher: Any, probe: Probe,
           ' after exec')
     assert latency < STATE_TIMEOUT + 0.5, latency
     assert 'Traceback' not in controller.text(), controller.describe()
+
+
+# -- the plant's supervision over DDS (issue #12 items 7 and 8) ---------------------------------
+def test_second_controller_is_an_error_until_it_is_gone(launcher: Any, probe: Probe,
+                                                        install_exe: Any) -> None:
+    watch = Watch(probe)
+    plant, controller = fly(launcher, probe, install_exe, watch)
+    assert watch.latest('/plant')[2] == 0 and watch.latest('/plant')[4]['command_sources'] == '1'
+    mark = plant.mark()
+    second = launcher.start('controller 2', controller_args(install_exe)
+                            + ['--ros-args', '-r', '__node:=controller_2'])
+    started = time.monotonic()
+    error = watch.wait_status('/plant', 2, started, START_TIMEOUT, launcher.describe,
+                              lambda v: v.get('command_sources') == '2')
+    assert error[3] == '2 motor command sources: applying all', error
+    line = plant.wait_for_line(r'\[ERROR\].*2 motor command sources \[', 10.0, start=mark,
+                               spin=probe.spin_once)
+    probe.spin_until(lambda: '/controller_2' in watch.latest('/plant')[4]['command_source_nodes'],
+                     10.0, 'the second source named in /diagnostics', launcher.describe)
+    print(f'second controller: plant ERROR {error[0] - started:.2f} s after its exec: {line}')
+    second.send_signal(signal.SIGINT)
+    assert second.wait(30.0) == 0, second.describe()
+    gone = time.monotonic()
+    ok = watch.wait_status('/plant', 0, gone, 30.0, launcher.describe,
+                           lambda v: v.get('command_sources') == '1')
+    plant.wait_for_line('one motor command source again', 10.0, start=mark,
+                        spin=probe.spin_once)
+    print(f'second controller gone: plant OK {ok[0] - gone:.2f} s after its exit')
+    assert plant.running() and controller.running(), launcher.describe()
+
+
+def test_commands_answering_old_states_release_no_failsafe(launcher: Any, probe: Probe,
+                                                          install_exe: Any) -> None:
+    """
+    What a controller resumed after SIGSTOP sends: answers to states 0.47-0.49 s old.
+
+    Injected by the probe (the only command source) while the plant holds the failsafe:
+    they answer states older than command_timeout, are counted as stale_commands, and
+    neither move the motors nor release the failsafe; a fresh answer releases it.
+    """
+    from sensor_msgs.msg import JointState
+    watch = Watch(probe)
+    launcher.start('plant', plant_args(install_exe))
+    watch.wait_status('/plant', 1, 0.0, START_TIMEOUT, launcher.describe,
+                      lambda v: v.get('failsafe') == 'true')
+    publisher = probe.node.create_publisher(JointState, 'motor_command', 10)
+    probe.spin_until(lambda: publisher.get_subscription_count() > 0, START_TIMEOUT,
+                     'the plant to match the probe\'s motor_command', launcher.describe)
+    probe.spin_for(0.3)
+
+    def send(stamp_ns: int, volts: float) -> None:
+        message = JointState(name=['rotor_1', 'rotor_2', 'rotor_3', 'rotor_4'],
+                             effort=[volts] * 4)
+        message.header.stamp.sec, message.header.stamp.nanosec = divmod(stamp_ns, NS)
+        publisher.publish(message)
+    latest_state = watch.imu[-1][1]
+    for index in range(10):  # answers to states 0.49 .. 0.47 s old, as the queue was
+        send(latest_state - round((0.49 - 0.002 * index) * NS), 9.0)
+    sent = time.monotonic()
+    report = watch.wait_status('/plant', 1, sent + 0.05, 10.0, launcher.describe,
+                               lambda v: v.get('stale_commands') == '10')
+    assert report[4]['failsafe'] == 'true' and report[4]['commands_received'] == '10', report
+    hover = hover_voltage()
+    held = [e for t, e in watch.rotors if t > sent + 0.05]
+    assert held and all(e == (hover,) * 4 for e in held), 'old commands moved the motors'
+    fresh = time.monotonic()
+    send(watch.imu[-1][1], 6.5)  # answers the latest state
+    ok = watch.wait_status('/plant', 0, fresh, 10.0, launcher.describe,
+                           lambda v: v.get('failsafe') == 'false')
+    print(f'old answers: 10 ignored as stale, failsafe held; a fresh one released it '
+          f'{ok[0] - fresh:.3f} s after it was sent')
+
+
+def test_lockstep_controller_sigkill_stall_is_warn_in_simulated_time(launcher: Any,
+                                                                     probe: Probe,
+                                                                     install_exe: Any
+                                                                     ) -> None:
+    """
+    Lockstep, controller SIGKILLed: WARN while simulated time stands still, then OK again.
+
+    The watchdog re-publishes the unanswered state every lockstep_timeout; that must not
+    clear the warning. Every plant /diagnostics is stamped in simulated time (one time base
+    per bag), equal to its own ``sim_time``.
+    """
+    from diagnostic_msgs.msg import DiagnosticArray
+    stamps = probe.record(DiagnosticArray, '/diagnostics', convert=lambda a: (
+        a.status[0].name, a.header.stamp.sec * NS + a.header.stamp.nanosec,
+        {kv.key: kv.value for kv in a.status[0].values}.get('sim_time')))
+    watch = Watch(probe)
+    plant = launcher.start('plant', plant_args(install_exe, 'time_mode:=lockstep',
+                                               'min_subscribers:=2'))
+    sim_args = ['--ros-args', '-p', 'use_sim_time:=true']
+    controller = launcher.start('controller', controller_args(install_exe) + sim_args)
+    watch.wait_status('/plant', 0, 0.0, START_TIMEOUT, launcher.describe,
+                      lambda v: float(v['sim_time']) > 1.0)
+    controller.proc.send_signal(signal.SIGKILL)
+    killed = time.monotonic()
+    controller.wait(10.0)
+    warn = watch.wait_status('/plant', 1, killed, 10.0, launcher.describe,
+                             lambda v: v.get('lockstep_stalled') == 'true')
+    probe.spin_for(2.5)  # about five re-publishes at lockstep_timeout 0.5 s
+    after = [e for e in watch.diagnostics if e[0] > warn[0] and e[1] == '/plant']
+    assert len(after) >= 2 and all(e[2] == 1 for e in after), \
+        [(e[2:4], e[4]['command_source_nodes']) for e in after]
+    assert {e[4]['sim_time'] for e in after} == {warn[4]['sim_time']}, 'time moved'
+    assert int(after[-1][4]['lockstep_timeouts']) >= int(warn[4]['lockstep_timeouts']) + 3
+    assert warn[3].startswith('lockstep stalled at t=')
+    restarted = time.monotonic()
+    launcher.start('controller 2', controller_args(install_exe) + sim_args)
+    ok = watch.wait_status('/plant', 0, restarted, START_TIMEOUT, launcher.describe,
+                           lambda v: v.get('lockstep_stalled') == 'false')
+    probe.spin_until(lambda: float(watch.latest('/plant')[4]['sim_time'])
+                     > float(warn[4]['sim_time']), 10.0, 'simulated time to move again',
+                     launcher.describe)
+    plant_stamps = [(stamp, sim_time) for name, stamp, sim_time in stamps
+                    if name.startswith('/plant')]
+    assert plant_stamps and all(abs(stamp / NS - float(sim_time)) < 1e-6
+                                for stamp, sim_time in plant_stamps), plant_stamps[:5]
+    print(f'lockstep controller SIGKILL: WARN {warn[0] - killed:.2f} s after, stalled at '
+          f't={warn[4]["sim_time"]} s through {len(after)} reports; new controller: OK '
+          f'{ok[0] - restarted:.2f} s after exec; {len(plant_stamps)} plant /diagnostics, '
+          'all stamped in simulated time')
+    assert 'Traceback' not in plant.text(), plant.describe()
 
 
 # -- SIGINT / SIGTERM ---------------------------------------------------------------------------

@@ -23,8 +23,9 @@ tests/test_plant_node.py checks this adapter.
   command sources); stamped in the time base of the states (simulated time in lockstep, so a
   lockstep bag has one time base); ``states_published`` counts the imu messages sent.
 * Command sources: the distinct publishers of ``motor_command`` are counted four times a second
-  (graph query, one per publisher gid); more than one is ERROR (``multiple_command_sources``:
-  ``warn`` applies them all, ``refuse`` refuses every command until one is left).
+  (graph query, one per publisher gid), and each command's publication sequence number tells
+  whether more than one of them sends; then it is ERROR (``multiple_command_sources``: ``warn``
+  applies them all, ``refuse`` refuses every command until one is left).
 * Run-time parameter changes are checked in the on-set callback (a rejected value keeps the old
   one) and applied in the post-set callback.
 """
@@ -59,6 +60,7 @@ from sensor_msgs.msg import Imu, JointState
 
 LOG_THROTTLE = 2.0  # s between two log lines about the same kind of bad input
 SOURCES_PERIOD = 0.25  # s (wall) between two counts of the motor_command publishers
+UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'  # rmw's node name of an endpoint whose node is unknown
 #: Run-time parameters the supervisor reads.
 SUPERVISOR_PARAMETERS = ('command_timeout', 'lockstep_timeout', 'failsafe',
                          'multiple_command_sources')
@@ -135,7 +137,7 @@ class PlantNode(Node):
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos)
         # Taken raw and read by quad_msgs_util.cdr_codec, like the imu it sends.
         self.command_sub = self.create_subscription(
-            JointState, topics.MOTOR_COMMAND, self._on_command_raw, topics.command_qos(),
+            JointState, topics.MOTOR_COMMAND, self._on_command_with_info, topics.command_qos(),
             raw=True)
         self.imu_encoder = ImuEncoder(self.frame_id)
         self.rotor_encoder = JointStateEncoder(topics.ROTOR_NAMES)
@@ -310,6 +312,12 @@ class PlantNode(Node):
 
     # -- commands ---------------------------------------------------------------------
     @stops_quietly
+    def _on_command_with_info(self, data: bytes, info: dict) -> None:
+        """Note the writer's sequence number (tells sources apart), then take the command."""
+        self.supervisor.note_publication(info.get('publication_sequence_number'))
+        self._on_command_raw(data)
+
+    @stops_quietly
     def _on_command_raw(self, data: bytes) -> None:
         """Read a serialized JointState directly (see quad_msgs_util.cdr_codec) and apply it."""
         try:
@@ -351,7 +359,10 @@ class PlantNode(Node):
         sources = {}
         for info in self.get_publishers_info_by_topic(self.command_sub.topic_name):
             namespace = info.node_namespace.rstrip('/')
-            sources[bytes(info.endpoint_gid)] = f'{namespace}/{info.node_name}'
+            name = f'{namespace}/{info.node_name}'
+            if UNKNOWN_NODE in name:  # discovered, its node not yet: rmw's placeholders
+                name = '(node not known yet)'
+            sources[bytes(info.endpoint_gid)] = name
         self.supervisor.observe_sources(sorted(sources.values()))
         self._report()
 

@@ -13,8 +13,9 @@ It holds:
   state, and the stall warning: no answer for longer than ``lockstep_timeout`` (wall time) is
   WARN, cleared by the next answer (the re-publish does not clear it);
 * commands that answer no current state, counted as ``stale_commands`` and ignored (see below);
-* more than one command source (distinct publishers on ``motor_command``): ERROR, and with the
-  ``refuse`` policy every command is refused until one source is left;
+* more than one command source (distinct publishers on ``motor_command``, of which more than
+  one sends: see :attr:`PlantSupervisor.conflict`): ERROR, and with the ``refuse`` policy every
+  command is refused until one source is left;
 * the per-kind counters and the status /diagnostics reports, with every echoed string capped
   (:func:`cap_text`), so that a hostile message cannot make the status or the log huge.
 
@@ -195,8 +196,12 @@ class PlantSupervisor:
         self.last_command_time = now  # wall time of the last applied command (or the start)
         self.awaiting_ns: Optional[int] = None
         self.published_time = now
-        self.command_sources = 0
+        self.command_sources = 0  # publishers in the graph
         self.source_names: tuple[str, ...] = ()
+        self._last_sequence: Optional[int] = None
+        self._jumps_back = 0
+        self._sequence_unknown = False
+        self._conflict_reported = False
         self.diagnostics_due = False
         self._events: list[Event] = []
 
@@ -257,7 +262,7 @@ class PlantSupervisor:
         self.commands_received += 1
         if self.commands_received == 1:
             self._info(f'first motor command at t={sim_time:.3f} s')
-        if self.command_sources > 1 and self.settings.multiple_command_sources == 'refuse':
+        if self.settings.multiple_command_sources == 'refuse' and self.conflict:
             self.refused_commands += 1
             return CommandDecision('refused')
         if not self._answers_current_state(clock_ns, stamp_ns):
@@ -350,33 +355,72 @@ class PlantSupervisor:
         self.stalled = False
 
     # -- command sources --------------------------------------------------------------------
+    @property
+    def conflict(self) -> bool:
+        """
+        Tell whether more than one command source is live: ERROR, and ``refuse`` refuses.
+
+        More than one publisher in the graph, and either no publication sequence numbers to
+        tell them apart, or at least two jumps back since the count went up: each writer
+        numbers its messages 1, 2, 3, ... so two writers sending interleave, while a writer
+        started after a crashed one jumps back once. A crashed (SIGKILL) or stopped
+        controller stays in the DDS graph until its participant's lease ends (about 20 s with
+        Fast DDS' defaults); it is still counted in ``command_sources`` but, sending nothing,
+        is no conflict: a replacement is not refused meanwhile.
+        """
+        return self.command_sources > 1 and (self._sequence_unknown
+                                             or self._jumps_back >= 2)
+
     def observe_sources(self, names: Sequence[str]) -> None:
         """
-        Take the nodes that publish motor commands now (one entry per publisher).
+        Take the nodes that publish motor commands now (one entry per publisher, by gid).
 
         Counted as distinct publishers, not as answers per state: in lockstep a re-published
         state makes one slow controller answer twice.
         """
         count = len(names)
-        previous, self.command_sources = self.command_sources, count
+        if count > self.command_sources:
+            self._jumps_back = 0  # a new publisher: look at the sequence numbers afresh
+        if count > 1 and count != self.command_sources and not self.conflict:
+            self._info(f'{count} motor command publishers {quoted(list(names))}, one sending '
+                       'so far (a stopped or crashed controller stays in the DDS graph until '
+                       'its lease ends)')
+        self.command_sources = count
         self.source_names = tuple(names)
-        if count > 1 and previous <= 1:
-            self.diagnostics_due = True
-            action = ('every command refused until one is left'
-                      if self.settings.multiple_command_sources == 'refuse'
+        self._update_conflict()
+
+    def note_publication(self, sequence: Optional[int]) -> None:
+        """Take the publication sequence number of a motor command (None: not available)."""
+        if sequence is None:
+            self._sequence_unknown = True
+        else:
+            if self._last_sequence is not None and sequence <= self._last_sequence:
+                self._jumps_back += 1
+            self._last_sequence = sequence
+        if self.command_sources > 1:
+            self._update_conflict()
+
+    def _update_conflict(self) -> None:
+        conflict = self.conflict
+        if conflict == self._conflict_reported:
+            return
+        self._conflict_reported = conflict
+        self.diagnostics_due = True
+        policy = self.settings.multiple_command_sources
+        if conflict:
+            action = ('every command refused until one is left' if policy == 'refuse'
                       else 'commands from all of them applied')
-            self._error(f'{count} motor command sources {quoted(list(names))}: {action} '
-                        f'(multiple_command_sources {self.settings.multiple_command_sources})',
-                        level='error')
-        elif count <= 1 < previous:
-            self.diagnostics_due = True
-            self._info(f'one motor command source again ({count} now)')
+            self._error(f'{self.command_sources} motor command sources '
+                        f'{quoted(list(self.source_names))}: {action} '
+                        f'(multiple_command_sources {policy})', level='error')
+        else:
+            self._info(f'one motor command source again ({self.command_sources} publishers)')
 
     # -- status -----------------------------------------------------------------------------
     def status(self, now: float, sim_time: float) -> Status:
         """Level, message and values for /diagnostics."""
         settings = self.settings
-        if self.command_sources > 1:
+        if self.conflict:
             level = ERROR
             message = cap_text(f'{self.command_sources} motor command sources: '
                                + ('refusing commands'
@@ -400,6 +444,8 @@ class PlantSupervisor:
             'lockstep_stalled': 'true' if self.stalled else 'false',
             'command_age_s': f'{now - self.last_command_time:.3f}',
             'command_sources': str(self.command_sources),
+            'command_source_nodes': cap_text(', '.join(self.source_names)),
+            'command_sources_conflict': 'true' if self.conflict else 'false',
             'multiple_command_sources': settings.multiple_command_sources,
             'bad_commands': str(self.bad_commands),
             'stale_commands': str(self.stale_commands),
