@@ -8,11 +8,15 @@ Prints numbers only (no pass/fail):
   increasing per-topic rates; for each rate: messages published and recorded, loss, the
   recorder's CPU time per message. The result is the highest total rate recorded without loss
   (target: 10 topics x 1 kHz = 10,000 messages/s).
+* writer: ``BagWriter`` in this process, 200,000 pre-serialized sensor_msgs/Imu on 10 topics,
+  in messages/s per storage, and ``recover`` of the MCAP bag as a SIGKILL leaves it (no
+  summary, no metadata.yaml), which rewrites the file, in messages/s.
 * analysis: ``read_bag_series`` (read + decode into numpy) of an MCAP and an sqlite3 bag with
   eight topics of the architecture at 1 kHz, cold (first call in the process) and warm, in
   messages/s (target 100,000/s), next to rosbags' AnyReader + per-message deserialize.
 
 Usage: python tests/benchmarks/bench_bags.py [--quick] [--skip-recorder] [--skip-analysis]
+       [--skip-writer]
        [--rates 250,500,1000,2000] [--duration S] [--json PATH]
 DDS stays on this host (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST), on ROS_DOMAIN_ID from the
 environment (else one derived from the pid).
@@ -146,6 +150,39 @@ def bench_recorder(rates, duration, depth):
     return results
 
 
+def bench_writer(n=200_000):
+    """Time BagWriter (both storages) and recover() of a killed MCAP bag; return a dict."""
+    import shutil
+    from quad_msgs_util.bag_writer import BagWriter, offered_qos, recover
+
+    data = _imu_bytes()
+    out = {}
+    with tempfile.TemporaryDirectory() as workdir:
+        for storage in ('mcap', 'sqlite3'):
+            bag = Path(workdir) / f'writer_{storage}'
+            t0 = time.perf_counter()
+            w = BagWriter(bag, storage)
+            topics = [w.add_topic(f'/t{k}', 'sensor_msgs/msg/Imu', [offered_qos()])
+                      for k in range(N_TOPICS)]
+            for i in range(n):
+                w.write(topics[i % N_TOPICS], 1_000_000_000 + i * 100_000, data)
+            w.flush()
+            out[storage] = {'messages': n, 'write_msg_per_s': n / (time.perf_counter() - t0)}
+            if storage == 'mcap':  # the directory as a SIGKILL leaves it
+                killed = Path(workdir) / 'killed'
+                shutil.copytree(bag, killed)
+                t0 = time.perf_counter()
+                rep = recover(killed)
+                out[storage]['recover_msg_per_s'] = rep.message_count / (
+                    time.perf_counter() - t0)
+            w.close()
+            r = out[storage]
+            print(f'  {storage:7s}: BagWriter {r["write_msg_per_s"]:9.0f} msg/s'
+                  + (f', recover {r["recover_msg_per_s"]:9.0f} msg/s' if 'recover_msg_per_s'
+                     in r else ''), flush=True)
+    return out
+
+
 def _write_bag(path, storage, seconds):
     """Write 8 topics of the architecture at 1 kHz for ``seconds``; return the message count."""
     from synthetic_bags import write_run
@@ -201,6 +238,7 @@ def main():
     p.add_argument('--quick', action='store_true', help='shorter runs')
     p.add_argument('--skip-recorder', action='store_true')
     p.add_argument('--skip-analysis', action='store_true')
+    p.add_argument('--skip-writer', action='store_true')
     p.add_argument('--rates', help='per-topic rates in Hz, comma-separated')
     p.add_argument('--duration', type=float, help='seconds of publishing per rate')
     p.add_argument('--depth', type=int, default=10, help='publisher history depth (plant: 10)')
@@ -219,6 +257,9 @@ def main():
         top = best['achieved_total_rate'] if best else 0.0
         results['recorder'] = {'runs': rec, 'max_lossless_total_rate': top}
         print(f'recorder: max total rate with zero loss {top:.0f} msg/s (target 10000)')
+    if not a.skip_writer:
+        print(f'writer: {N_TOPICS} topics, sensor_msgs/Imu, in this process', flush=True)
+        results['writer'] = bench_writer(50_000 if a.quick else 200_000)
     if not a.skip_analysis:
         seconds = 5.0 if a.quick else 20.0
         print(f'analysis: 8 topics at 1 kHz for {seconds:.0f} s', flush=True)

@@ -6,6 +6,9 @@ Bag recorder and bag analysis speed, through bench_bags.py's functions with a qu
   recorded without loss (a lower bound when the highest rate tried was lossless). Target
   10 topics x 1 kHz = 10,000 messages/s. No reference: rosbag2 (``ros2 bag record``) is not
   part of the pip-installed ROS stack.
+* writer: ``bench_bags.bench_writer``: BagWriter in-process (MCAP, sqlite3) and recover() of a
+  killed MCAP bag (which rewrites the file), in messages/s. No target: they bound the recorder
+  and the time a recovery takes.
 * analysis: ``bench_bags.bench_analysis``: ``read_bag_series`` (read + decode into numpy) of an
   MCAP and an sqlite3 bag of eight topics at 1 kHz, warm, in messages/s, next to rosbags'
   AnyReader + per-message deserialize on the same bags. Target 100,000 messages/s.
@@ -66,6 +69,22 @@ def collect(quick: bool = False) -> dict[str, Any]:
         rows.append(benchlib.error_row('recorder.max_lossless_msg_per_s',
                                        'recorder max zero-loss total rate',
                                        f'{type(error).__name__}: {error}', '>= 10000/s'))
+    print('  writer: BagWriter and recover in this process', flush=True)
+    try:
+        writer = bench_bags.bench_writer(50_000 if quick else 200_000)
+        details['writer'] = writer
+        for storage in ('mcap', 'sqlite3'):
+            rows.append(benchlib.row(
+                f'writer.msg_per_s.{storage}', f'BagWriter, {storage}', 'msg/s',
+                writer[storage]['write_msg_per_s'], lower_is_better=False,
+                note=f'{writer[storage]["messages"]} sensor_msgs/Imu on 10 topics'))
+        rows.append(benchlib.row(
+            'writer.recover_msg_per_s.mcap', 'recover of a killed MCAP bag', 'msg/s',
+            writer['mcap']['recover_msg_per_s'], lower_is_better=False,
+            note='rewrites the readable prefix into a complete file (mcap library)'))
+    except Exception as error:  # noqa: BLE001 - reported as a row
+        rows.append(benchlib.error_row('writer.msg_per_s.mcap', 'BagWriter',
+                                       f'{type(error).__name__}: {error}'))
     print(f'  analysis: 8 topics at 1 kHz, {seconds:g} s bags', flush=True)
     try:
         analysis = bench_bags.bench_analysis(seconds, 2 if quick else 3)
