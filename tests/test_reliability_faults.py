@@ -20,7 +20,7 @@ ends); the test watches through a ``probe`` node in its own rclpy Context.
   ignored (``stale_commands``), the failsafe stays until a fresh one;
 - lockstep, controller SIGKILLed: WARN (``lockstep_stalled``) while simulated time stands
   still, despite the re-publishing, OK with a new controller; every plant /diagnostics is
-  stamped in simulated time.
+  stamped in simulated time, and so is the controller's (use_sim_time).
 
 Measured numbers (latencies, recovery times) are printed; run with ``-s`` to see them.
 """
@@ -384,6 +384,14 @@ def test_lockstep_controller_sigkill_stall_is_warn_in_simulated_time(launcher: A
                     if name.startswith('/plant')]
     assert plant_stamps and all(abs(stamp / NS - float(sim_time)) < 1e-6
                                 for stamp, sim_time in plant_stamps), plant_stamps[:5]
+    # The controller (use_sim_time) stamps its own with its /clock time: simulated too.
+    probe.spin_until(lambda: any(name.startswith('/controller') for name, _, _ in stamps),
+                     10.0, "the controller's /diagnostics", launcher.describe)
+    controller_stamps = [stamp for name, stamp, _ in stamps if name.startswith('/controller')]
+    final_sim_time = float(watch.latest('/plant')[4]['sim_time'])
+    assert controller_stamps and all(0 <= stamp / NS <= final_sim_time + 1.0
+                                     for stamp in controller_stamps), \
+        (controller_stamps, {name for name, _, _ in stamps})
     print(f'lockstep controller SIGKILL: WARN {warn[0] - killed:.2f} s after, stalled at '
           f't={warn[4]["sim_time"]} s through {len(after)} reports; new controller: OK '
           f'{ok[0] - restarted:.2f} s after exec; {len(plant_stamps)} plant /diagnostics, '
