@@ -1,0 +1,82 @@
+"""
+``certify``: check a fuzzy rule base's Lyapunov claim on the paper's partial model.
+
+Examples::
+
+    certify                                           # the paper's rule base on the OS4
+    certify my_rules.yaml --vehicle heavy.yaml --json out/cert.json --figure out/sign.png
+
+Prints the text report (rule_base_certificate.format_text); ``--json`` writes the same as
+data, ``--figure`` the sign map of dV/dt over the (e, e_dot) plane. Exit 0 when dV/dt <= 0
+holds at every evaluated point of every axis' universes at the vehicle's plant gain, 1 when
+it does not, 2 on a bad file or option (one line on stderr).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Optional, Sequence
+
+from quad_control.fuzzy import default_fuzzy_file, FuzzySystemError, load_fuzzy_controller_file
+from quad_control.rule_base_certificate import certify_controller, format_text, write_sign_map
+from quad_plant.vehicle import default_vehicle_file, load_vehicle, VehicleFileError
+
+
+def parse_arguments(argv: Sequence[str]) -> argparse.Namespace:
+    """Command-line options."""
+    parser = argparse.ArgumentParser(prog='certify', description=(
+        "Evaluate V = (e^2 + e_dot^2)/2 and dV/dt on the paper's partial model e'' = c U over "
+        'a refined grid of (e, e_dot) for each axis of a fuzzy controller file.'))
+    parser.add_argument('fuzzy_file', nargs='?', default=None,
+                        help='fuzzy controller YAML (default: the paper rule base)')
+    parser.add_argument('--vehicle', default=None,
+                        help='vehicle YAML (default: share/quad_plant/config/os4.yaml)')
+    parser.add_argument('--cells', type=int, default=120,
+                        help='grid cells across each universe (default 120)')
+    parser.add_argument('--beyond', type=float, default=0.25,
+                        help='band beyond the universes, fraction of their width (0.25)')
+    parser.add_argument('--refinement', type=int, default=6,
+                        help='sub-grid per sign-change cell, per side (default 6)')
+    parser.add_argument('--json', default=None, help='also write the report as JSON here')
+    parser.add_argument('--figure', default=None, help='also write the sign map PNG here')
+    args = parser.parse_args(argv)
+    if not 4 <= args.cells <= 2000:
+        parser.error(f'--cells {args.cells}: must be in [4, 2000]')
+    if not 0.0 <= args.beyond <= 2.0:
+        parser.error(f'--beyond {args.beyond}: must be in [0, 2]')
+    if not 1 <= args.refinement <= 50:
+        parser.error(f'--refinement {args.refinement}: must be in [1, 50]')
+    return args
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Entry point."""
+    args = parse_arguments(list(sys.argv[1:] if argv is None else argv))
+    fuzzy_file = args.fuzzy_file or default_fuzzy_file()
+    try:
+        systems = load_fuzzy_controller_file(fuzzy_file)
+        vehicle = load_vehicle(args.vehicle or default_vehicle_file())
+    except (FuzzySystemError, VehicleFileError, OSError) as error:
+        sys.stderr.write(f'certify: {error}\n')
+        return 2
+    certificates = certify_controller(systems, vehicle, cells=args.cells, beyond=args.beyond,
+                                      refinement=args.refinement)
+    print(format_text(certificates, fuzzy_file, vehicle.name))
+    try:
+        if args.json:
+            with open(args.json, 'w', encoding='utf-8') as stream:
+                json.dump({'fuzzy_file': fuzzy_file, 'vehicle': vehicle.name,
+                           'axes': {k: c.as_dict() for k, c in certificates.items()}},
+                          stream, indent=2)
+        if args.figure:
+            write_sign_map(certificates, args.figure)
+    except OSError as error:
+        sys.stderr.write(f'certify: cannot write the report: {error}\n')
+        return 2
+    return 0 if all(c.decreasing for c in certificates.values()) else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())
