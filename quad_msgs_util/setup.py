@@ -20,7 +20,7 @@ setup(
         (share, ['package.xml', 'LICENSE', 'CHANGELOG.rst']),
         (share + '/config',
             glob('config/*.yaml') + glob('config/*.xml') + glob('config/*.json')),
-        (share + '/layouts', glob('layouts/*.json')),  # Foxglove layouts (README: bags)
+        (share + '/layouts', glob('layouts/*.json') + glob('layouts/*.xml')),  # README: Bags
     ],
     install_requires=['setuptools'],
     zip_safe=True,

@@ -5,7 +5,8 @@ One short DDS ``run_scenario`` run (recorder, controller and plant as processes,
 gives the bag the checks read: chunks as mcap C++ 1.3.0 (older Jazzy) needs them, the
 records rosbag2_storage_mcap writes, header stamps in simulated time, and every topic and
 message path the Foxglove layout plots present in the bag, resolved with the bag's own
-schemas. The in-process ``run_scenario`` bag gets the layout checks too.
+schemas (and every PlotJuggler curve, named as PlotJuggler names series). The in-process
+``run_scenario`` bag gets the layout checks too.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import pytest
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 FOXGLOVE_LAYOUT = REPO_ROOT / 'quad_msgs_util' / 'layouts' / 'quad_attitude.foxglove.json'
+PLOTJUGGLER_LAYOUT = FOXGLOVE_LAYOUT.with_name('quad_attitude.plotjuggler.xml')
 SCENARIO = """\
 name: layout_roll_step
 description: 2 s roll step to 10 deg, Lyapunov law (layout test)
@@ -174,11 +176,69 @@ def test_foxglove_layout_is_an_export_of_the_app() -> None:
         assert wanted in paths, wanted
 
 
-def test_foxglove_layout_is_installed() -> None:
+def test_layouts_are_installed() -> None:
     from ament_index_python.packages import get_package_share_directory
     share = Path(get_package_share_directory('quad_msgs_util'))
-    installed = share / 'layouts' / FOXGLOVE_LAYOUT.name
-    assert installed.read_bytes() == FOXGLOVE_LAYOUT.read_bytes()
+    for layout in (FOXGLOVE_LAYOUT, PLOTJUGGLER_LAYOUT):
+        installed = share / 'layouts' / layout.name
+        assert installed.read_bytes() == layout.read_bytes(), installed
+
+
+# -- the PlotJuggler layout ----------------------------------------------------------------------
+def plotjuggler_curves() -> list[str]:
+    """Return the curve names of the PlotJuggler layout (a File > Save layout document)."""
+    import xml.etree.ElementTree as ET
+    root = ET.parse(PLOTJUGGLER_LAYOUT).getroot()
+    assert root.tag == 'root'
+    widget = root.find('tabbed_widget')
+    assert widget is not None and widget.get('parent') == 'main_window'
+    for tab in widget.findall('Tab'):
+        splitter = tab.find('Container/DockSplitter')
+        assert splitter is not None
+        areas = splitter.findall('DockArea')
+        assert len(areas) == int(splitter.get('count', '0'))
+        assert len(splitter.get('sizes', '').split(';')) == len(areas)
+    return [c.get('name', '') for c in root.iter('curve')]
+
+
+def _check_plotjuggler_against(bag: Path) -> None:
+    """
+    Resolve every curve as PlotJuggler names series from the bag.
+
+    Generic messages are flattened to ``/topic/field/sub``; ``sensor_msgs/msg/JointState``
+    gets PlotJuggler's own parser: ``/topic/<joint name>/position|velocity|effort``.
+    """
+    from rosbags.highlevel import AnyReader
+    from quad_msgs_util.bag_writer import jazzy_typestore
+
+    types = bag_types(bag)
+    joint_names: dict[str, tuple[list[str], dict[str, int]]] = {}
+    with AnyReader([bag], default_typestore=jazzy_typestore()) as reader:
+        for conn in reader.connections:
+            if conn.msgtype != 'sensor_msgs/msg/JointState':
+                continue
+            _, _, raw = next(reader.messages(connections=[conn]))
+            msg = reader.deserialize(raw, conn.msgtype)
+            joint_names[conn.topic] = (list(msg.name), {
+                f: len(getattr(msg, f)) for f in ('position', 'velocity', 'effort')})
+    for curve in plotjuggler_curves():
+        topic = max((t for t in types if curve.startswith(t + '/')), key=len, default=None)
+        assert topic is not None, f'PlotJuggler curve {curve}: no such topic in the bag'
+        tokens = curve[len(topic) + 1:].split('/')
+        root, schema = types[topic]
+        if root == 'sensor_msgs/msg/JointState':
+            names, sizes = joint_names[topic]
+            assert len(tokens) == 2 and tokens[0] in names, (curve, names)
+            assert sizes.get(tokens[1]) == len(names), (curve, sizes)
+        else:
+            leaf = resolve_path(schema, root, tokens)
+            assert leaf in NUMERIC, f'{curve} ends on {leaf}, not a number'
+
+
+def test_plotjuggler_layout_curves_exist_in_a_dds_scenario_bag(dds_bag: Path) -> None:
+    curves = plotjuggler_curves()
+    assert '/rotor_speeds/rotor_1/velocity' in curves and '/lyapunov_rate/vector/z' in curves
+    _check_plotjuggler_against(dds_bag)
 
 
 def _check_layout_against(bag: Path, diagnostics: bool = True) -> None:
@@ -211,6 +271,7 @@ def test_in_process_scenario_bag(tmp_path: Path) -> None:
     assert_chunks_hold_messages(_mcap(bag))
     assert_rosbag2_layout(_mcap(bag))
     _check_layout_against(bag, diagnostics=False)  # no nodes in-process: no /diagnostics
+    _check_plotjuggler_against(bag)
 
 
 def test_lockstep_bag_has_one_time_base(dds_bag: Path) -> None:
