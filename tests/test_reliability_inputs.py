@@ -5,18 +5,16 @@ In-process (the nodes are built in this process, in a private rclpy Context on t
 ROS_DOMAIN_ID, and never spun: the tests call the subscriber callbacks and timers directly and
 capture what each publisher is given):
 
-- property-based (hypothesis, 200 examples per callback): controller ``imu`` /
-  ``attitude_setpoint`` / ``attitude_trajectory`` get random and extreme
-  messages (NaN, Inf, huge, subnormal, empty and odd-length arrays, random and duplicate
-  names, random stamps); nothing raises, every number published is finite, a bad message is
-  counted under its kind with its reason in ``last_error``, and the controller still answers a
-  good IMU message with a finite command afterwards;
-- each kind of bad input once, deterministically: its counter in /diagnostics, its reason in
-  ``last_error`` and one throttled log line per kind;
-- the stale-state detection, recovering on its own;
-- run-time parameter changes: unknown law, negative or NaN gains, malformed or missing
-  ``fuzzy_file`` (the loaded one is kept), read-only ``vehicle_file``.
+- property-based (hypothesis, 50 examples per callback, a smoke of the node's paths): controller
+  ``imu`` / ``attitude_setpoint`` / ``attitude_trajectory`` (as raw bytes where the
+  subscription is raw) get random and extreme messages (NaN, Inf, huge, subnormal, empty and
+  odd-length arrays, random and duplicate names, random stamps); nothing raises, every number
+  published is finite, a bad message is counted with its reason in ``last_error``, and the
+  controller still answers a good IMU message with a finite command afterwards.
 
+The controller's rules (each kind of bad input, the stale state, the stamp and size bounds) are
+unit-tested without ROS in tests/test_input_guard.py, with a smoke of each node path, run-time
+parameters and the hostile inputs of issue #12 in tests/test_controller_node.py.
 The plant's motor commands, failsafe and parameters are unit-tested without ROS in
 tests/test_plant_supervisor.py, with a smoke test of each node path in tests/test_plant_node.py.
 
@@ -30,7 +28,6 @@ import array
 from contextlib import contextmanager
 import math
 import os
-import time
 from typing import Any, Iterator
 
 from hypothesis import given, HealthCheck, settings, strategies as st
@@ -42,7 +39,9 @@ launcher = ros_processes.launcher  # fixture
 
 ROTORS = ('rotor_1', 'rotor_2', 'rotor_3', 'rotor_4')
 AXES = ('roll', 'pitch', 'yaw')
-EXAMPLES = int(os.environ.get('QUAD_PROPERTY_EXAMPLES', '200'))  # per callback
+# Per callback: a smoke of the node's paths; the rules themselves get 300 examples each
+# without ROS in tests/test_input_guard.py.
+EXAMPLES = int(os.environ.get('QUAD_PROPERTY_EXAMPLES', '50'))
 PROPERTY = settings(max_examples=EXAMPLES, deadline=None, database=None,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
@@ -307,7 +306,7 @@ def _diagnostics_now(node: Any, capture: Capture) -> list[tuple[str, Any]]:
 # -- property-based: nothing raises, nothing non-finite goes out --------------------------------
 @pytest.mark.integration
 def test_controller_callbacks_property(ros_domain_id: int) -> None:
-    """imu, attitude_setpoint and attitude_trajectory: 200 random messages each."""
+    """imu, attitude_setpoint and attitude_trajectory (raw bytes where raw): random messages."""
     with private_context(ros_domain_id) as context:
         node = controller_node(context)
         capture = Capture(node)
@@ -328,23 +327,25 @@ def test_controller_callbacks_property(ros_domain_id: int) -> None:
             def imu_raw(message: Any) -> None:
                 node._on_imu_raw(serialize_message(message))  # what the subscription gets
 
+            def trajectory_raw(message: Any) -> None:
+                node._on_trajectory_raw(serialize_message(message))
+
             for name, callback, strategy in (('imu', imu_raw, imu_messages()),
                                              ('setpoint', node._on_setpoint, setpoints()),
-                                             ('trajectory', node._on_trajectory,
-                                              trajectories())):
+                                             ('trajectory', trajectory_raw, trajectories())):
                 outcomes = {'accepted': 0, 'rejected': 0}
 
                 @PROPERTY
                 @given(message=strategy)
                 def check(message: Any) -> None:
-                    rejected = dict(node.rejected)
+                    rejected = dict(node.guard.rejected)
                     callback(message)
                     published = capture.take()
                     assert_all_finite(published, message)
-                    if node.rejected != rejected:
+                    if node.guard.rejected != rejected:
                         outcomes['rejected'] += 1
-                        assert node.last_error.startswith(f'rejected {name} ('), \
-                            node.last_error
+                        assert node.guard.last_error.startswith(f'rejected {name} ('), \
+                            node.guard.last_error
                     else:
                         outcomes['accepted'] += 1
                     still_controls(message)
@@ -360,170 +361,6 @@ def test_controller_callbacks_property(ros_domain_id: int) -> None:
             node.destroy_node()
 
 
-# -- each kind of bad input, deterministically ---------------------------------------------------
-@pytest.mark.integration
-def test_controller_bad_inputs_are_counted_per_kind(ros_domain_id: int) -> None:
-    from builtin_interfaces.msg import Duration
-    from geometry_msgs.msg import Vector3Stamped
-    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
-
-    def trajectory(joint_names: list[str], rows: list[tuple[float, list[float], list[float]]]
-                   ) -> JointTrajectory:
-        message = JointTrajectory(joint_names=joint_names)
-        for t, positions, velocities in rows:
-            sec, nanosec = divmod(round(t * 1e9), 10**9)
-            message.points.append(JointTrajectoryPoint(
-                positions=positions, velocities=velocities,
-                time_from_start=Duration(sec=sec, nanosec=nanosec)))
-        return message
-
-    source = ImuSource()
-    nan_imu = source.state()
-    nan_imu.angular_velocity.x = math.nan
-    zero_imu = source.state()
-    zero_imu.orientation.w = 0.0
-    half_imu = source.state()
-    half_imu.orientation.w = 0.5
-    spin_imu = source.state(rates=(5e3, 0.0, 0.0))
-    imu_cases = {'non_finite': nan_imu, 'quaternion': zero_imu, 'rates': spin_imu}
-    trajectory_cases = {
-        'empty': trajectory(['roll'], []),
-        'joint_names': trajectory(['roll', 'elevator'], [(1.0, [0.1, 0.1], [])]),
-        'lengths': trajectory(['roll', 'yaw'], [(1.0, [0.1], [])]),
-        'times': trajectory(['roll'], [(1.0, [0.1], []), (1.0, [0.2], [])]),
-        'non_finite': trajectory(['pitch'], [(1.0, [math.inf], [])]),
-        'tilt': trajectory(['roll'], [(1.0, [1.4], [])]),
-        'limits': trajectory(['yaw'], [(1.0, [0.1], [1e6])]),
-    }
-    with private_context(ros_domain_id) as context:
-        node = controller_node(context)
-        capture = Capture(node)
-        log = LogCapture()
-        node.get_logger = lambda: log
-        try:
-            for kind, message in imu_cases.items():
-                for _ in range(20):
-                    node._on_imu(message)
-                assert node.rejected_kinds[f'imu_{kind}'] == 20, kind
-                assert node.last_error.startswith(f'rejected imu ({kind})'), node.last_error
-                assert len(log.find(f'rejected imu ({kind})')) == 1, log.lines
-            node._on_imu(half_imu)
-            assert node.rejected_kinds['imu_quaternion'] == 21
-            assert not capture.on('motor_command'), 'a bad IMU message was answered'
-            for kind, message in trajectory_cases.items():
-                node._on_trajectory(message)
-                assert node.rejected_kinds[f'trajectory_{kind}'] == 1, (kind, node.last_error)
-                assert node.last_error.startswith(f'rejected trajectory ({kind})')
-                assert log.find(f'rejected trajectory ({kind})'), log.lines
-            assert node.pending_trajectory is None, 'a rejected trajectory was taken'
-            bad = Vector3Stamped()
-            bad.vector.x = math.nan
-            node._on_setpoint(bad)
-            assert node.rejected_kinds['setpoint_non_finite'] == 1
-            # beyond the limits: clamped (roll/pitch) and wrapped (yaw), then tracked
-            steep = Vector3Stamped()
-            steep.vector.x, steep.vector.y, steep.vector.z = 3.0, -2.0, 7.0
-            node._on_setpoint(steep)
-            node._on_imu(source.state())
-            reference = capture.on('attitude_reference')[-1].vector
-            assert (reference.x, reference.y) == (1.3, -1.3)
-            assert reference.z == pytest.approx(7.0 - 2 * math.pi)
-            assert log.find('setpoint accepted: roll 1.300000 pitch -1.300000')
-            assert node.clamped_setpoints == 1 and node.wrapped_setpoints == 1
-            values = diagnostic_values(_diagnostics_now(node, capture))
-            assert values['rejected_imu'] == '61' and values['rejected_trajectory'] == '7'
-            assert values['rejected_setpoint'] == '1' and values['clamped_setpoints'] == '1'
-            assert values['rejected_imu_rates'] == '20' and values['rejected_trajectory_tilt'] \
-                == '1'
-            print('controller last_error:', values['last_error'])
-        finally:
-            node.destroy_node()
-
-
-# -- failsafe and stale state, in-process --------------------------------------------------------
-@pytest.mark.integration
-def test_controller_stale_state_and_recovery(ros_domain_id: int) -> None:
-    with private_context(ros_domain_id) as context:
-        node = controller_node(context, state_timeout=0.05)
-        capture = Capture(node)
-        source = ImuSource()
-        try:
-            node._on_imu(source.state())
-            node._check_stale()
-            assert not node.stale
-            time.sleep(0.08)
-            node._check_stale()
-            values = diagnostic_values(capture.take())  # published at the transition
-            assert node.stale and values['level'] == 1 and values['stale'] == 'true'
-            assert values['message'] == 'state stale: not commanding'
-            assert 'no IMU for more than state_timeout' in values['last_error']
-            node._on_imu(source.state())
-            published = capture.take()
-            values = diagnostic_values(published)
-            assert values['level'] == 0 and values['stale'] == 'false'
-            assert [t for t, _ in published if t.endswith('motor_command')]
-            assert values['stale_entries'] == '1'
-        finally:
-            node.destroy_node()
-
-
-# -- run-time parameters -------------------------------------------------------------------------
-def _set(node: Any, **values: Any) -> Any:
-    from rclpy.parameter import Parameter
-    return node.set_parameters([Parameter(k, value=v) for k, v in values.items()])[0]
-
-
-@pytest.mark.integration
-def test_controller_runtime_parameters_rejected_old_kept(ros_domain_id: int, tmp_path: Any
-                                                         ) -> None:
-    from quad_control.fuzzy import default_fuzzy_file
-    broken_yaml = tmp_path / 'broken.yaml'
-    broken_yaml.write_text('systems: [roll, pitch\n')
-    wrong_systems = tmp_path / 'wrong.yaml'
-    wrong_systems.write_text('version: 1\nsystems: {}\n')
-    with private_context(ros_domain_id) as context:
-        node = controller_node(context)
-        capture = Capture(node)
-        source = ImuSource()
-        try:
-            fuzzy = node.controller.laws['fuzzy']
-            gains = node.controller.laws['lyapunov'].gains
-            rejected = {
-                'controller': _set(node, controller='pid'),
-                'k1 < 0': _set(node, k1=-1.0),
-                'k2 nan': _set(node, k2=math.nan),
-                'k3 = 0': _set(node, k3=0.0),
-                'blend_time inf': _set(node, blend_time=math.inf),
-                'fuzzy_file malformed': _set(node, fuzzy_file=str(broken_yaml)),
-                'fuzzy_file wrong systems': _set(node, fuzzy_file=str(wrong_systems)),
-                'fuzzy_file missing': _set(node, fuzzy_file=str(tmp_path / 'none.yaml')),
-                'vehicle_file': _set(node, vehicle_file=str(tmp_path / 'x.yaml')),
-                'max_tilt type': _set(node, max_tilt='steep'),
-            }
-            for what, result in rejected.items():
-                print(f'{what}: {result.reason}')
-                assert not result.successful and result.reason, what
-            assert "'pid'" in rejected['controller'].reason
-            assert str(broken_yaml) in rejected['fuzzy_file malformed'].reason
-            assert node.controller.laws['fuzzy'] is fuzzy, 'the loaded fuzzy system was lost'
-            assert node.controller.laws['lyapunov'].gains == gains
-            assert node.get_parameter('controller').value == 'lyapunov'
-            assert node.get_parameter('fuzzy_file').value == ''
-            assert _set(node, fuzzy_file=default_fuzzy_file()).successful
-            assert node.controller.laws['fuzzy'] is not fuzzy
-            # a zero blend time set in the middle of a cross-fade
-            assert _set(node, controller='fuzzy').successful
-            node._on_imu(source.state())
-            assert node.controller._previous_law == 'lyapunov'
-            assert _set(node, blend_time=0.0).successful
-            node._on_imu(source.state())
-            assert node.controller.law_name == 'fuzzy'
-            assert_all_finite(capture.take(), 'blend_time 0 mid-blend')
-            assert node.updates == 2
-        finally:
-            node.destroy_node()
-
-
 # -- start-up parameters, as processes -----------------------------------------------------------
 def _startup_cases(tmp: Any) -> dict[str, tuple[str, str, str]]:
     broken = tmp / 'broken.yaml'
@@ -531,7 +368,7 @@ def _startup_cases(tmp: Any) -> dict[str, tuple[str, str, str]]:
     vehicle = tmp / 'vehicle.yaml'
     vehicle.write_text('name: os4\nmass: -1.0\n')
     return {
-        'controller unknown law': ('controller_node', 'controller:=pid', 'controller'),
+        'controller unknown law': ('controller_node', 'controller:=bang_bang', 'controller'),
         'controller negative gain': ('controller_node', 'k1:=-0.5', 'k1'),
         'controller integer gain': ('controller_node', 'k2:=1', 'k2'),
         'controller fuzzy missing': ('controller_node', f'fuzzy_file:={tmp}/none.yaml',
@@ -649,7 +486,7 @@ def test_bytes_that_are_no_message_are_rejected_as_malformed(ros_domain_id: int)
                 controller._on_imu_raw(data)
             for data in garbage + [good_cmd[:n] for n in range(0, len(good_cmd), 3)]:
                 plant._on_command_raw(data)
-            assert controller.rejected_kinds['imu_malformed'] > len(garbage)
+            assert controller.guard.rejected_kinds['imu_malformed'] > len(garbage)
             assert plant.supervisor.rejected['malformed'] > len(garbage)
             assert controller.updates == 0 and plant.supervisor.commands_received == 0
             controller._on_imu_raw(good_state)
@@ -660,7 +497,7 @@ def test_bytes_that_are_no_message_are_rejected_as_malformed(ros_domain_id: int)
             overflow = ImuSource().state()
             overflow.header.stamp.sec, overflow.header.stamp.nanosec = 2**31 - 2, 2 * 10**9
             controller._on_imu_raw(serialize_message(overflow))
-            assert controller.rejected_kinds['imu_stamp'] == 1 and controller.updates == 1
+            assert controller.guard.rejected_kinds['imu_stamp'] == 1 and controller.updates == 1
             # Not classic CDR (an XCDR2 header): left to rclpy's deserializer, which reads it.
             controller._on_imu_raw(b'\x00\x07\x00\x00' + good_state[4:])
             assert controller.updates == 2

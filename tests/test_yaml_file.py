@@ -62,7 +62,7 @@ def refused(path: Path, loader: str) -> str:
 
 
 def bomb(levels: int = 9) -> str:
-    """The 'billion laughs': each anchor a list of nine aliases to the previous one."""
+    """Return the 'billion laughs': each anchor a list of nine aliases to the previous one."""
     lines = ['a0: &a0 [laugh]']
     for k in range(1, levels + 1):
         lines.append(f'a{k}: &a{k} [' + ', '.join([f'*a{k - 1}'] * 9) + ']')
@@ -119,7 +119,7 @@ def test_directory_device_and_missing_are_refused(tmp_path: Path, no_hang: None)
 
 
 def test_too_many_nodes_is_refused(tmp_path: Path) -> None:
-    """A flat list of 130,000 numbers took 1.5 s to build: refused after MAX_NODES (2,000) nodes."""
+    """A flat list of 130,000 numbers took 1.5 s to build: refused after MAX_NODES nodes."""
     path = tmp_path / 'wide.yaml'
     path.write_text('[' + ','.join(['0'] * 130_000) + ']')
     started = time.perf_counter()

@@ -3,6 +3,13 @@
 
 ``--preset paper`` is the seed paper's tracking task (roll 20 deg at 0.5 rad/s, yaw
 10 deg at 0.1 rad/s); otherwise give per-axis sinusoids with --amplitude/--frequency.
+
+Size: the controller refuses a trajectory of more than ``max_trajectory_points`` points
+(default 5,000), so the tool refuses one too (exit code 2) unless ``--max-points`` says the
+controller was given more. The controller subscribes best effort: a message of more than
+about :data:`BEST_EFFORT_BYTES` may vanish on the way without a trace (Fast DDS sends larger
+samples as UDP fragments that a best-effort reader does not ask again), so the tool warns
+above that size.
 """
 
 from __future__ import annotations
@@ -12,12 +19,18 @@ import math
 import sys
 from typing import Optional, Sequence
 
+from quad_control.input_guard import GuardSettings
 from quad_control.reference import AXES, PAPER_TRACKING, SampledTrajectory, sinusoid_trajectory
 from quad_msgs_util import topics
 from quad_msgs_util.conversions import joint_trajectory
 from quad_msgs_util.one_shot import publish_once_cli
 from rclpy.utilities import remove_ros_args
 from trajectory_msgs.msg import JointTrajectory
+
+#: Serialized size above which a best-effort delivery was seen to lose the message here
+#: (5,000 points with rates, 440 KB, arrived; 10,000, 880 KB, did not: tests/benchmarks/
+#: bench_trajectory.py).
+BEST_EFFORT_BYTES = 450_000
 
 
 def parse_arguments(argv: Sequence[str]) -> argparse.Namespace:
@@ -38,13 +51,36 @@ def parse_arguments(argv: Sequence[str]) -> argparse.Namespace:
     parser.add_argument('--wait', type=float, default=10.0,
                         help='seconds to wait for a subscriber (default 10)')
     parser.add_argument('--topic', default=topics.ATTITUDE_TRAJECTORY)
+    parser.add_argument('--max-points', type=int, default=GuardSettings().max_trajectory_points,
+                        help="the controller's max_trajectory_points (default %(default)s): "
+                        'a longer trajectory is refused here, as it would be there')
     args = parser.parse_args(argv)
     if args.preset is None and (args.amplitude is None or args.frequency is None):
         parser.error('give --preset paper, or both --amplitude and --frequency')
     numbers = list(args.amplitude or []) + list(args.frequency or []) + [args.duration]
     if not all(math.isfinite(v) for v in numbers):
         parser.error(f'amplitudes, frequencies and duration {numbers}: must be finite')
+    if args.max_points < 1:
+        parser.error(f'--max-points {args.max_points}: must be >= 1')
     return args
+
+
+def size_problems(trajectory: SampledTrajectory, message: JointTrajectory,
+                  max_points: int) -> tuple[Optional[str], Optional[str]]:
+    """Return (error, warning) about the trajectory's size; None where there is none."""
+    from rclpy.serialization import serialize_message
+    count = len(trajectory.times)
+    if count > max_points:
+        return (f'{count} points: more than the controller accepts (max_trajectory_points '
+                f'{max_points}); use a longer --sample-period or a shorter --duration, or '
+                f'raise max_trajectory_points on the controller and give --max-points'), None
+    size = len(serialize_message(message))
+    if size > BEST_EFFORT_BYTES:
+        return None, (f'warning: {count} points are {size} bytes: the controller subscribes '
+                      f'best effort and a message above about {BEST_EFFORT_BYTES} bytes may '
+                      'be lost on the way without a trace; check its log for "trajectory '
+                      'accepted"')
+    return None, None
 
 
 def build_trajectory(args: argparse.Namespace) -> SampledTrajectory:
@@ -73,8 +109,14 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except ValueError as error:
         print(f'error: {error}', file=sys.stderr)
         return 2
-    return publish_once_cli(argv, 'trajectory', JointTrajectory, args.topic,
-                            trajectory_message(trajectory), args.wait,
+    message = trajectory_message(trajectory)
+    error, warning = size_problems(trajectory, message, args.max_points)
+    if error:
+        print(f'error: {error}', file=sys.stderr)
+        return 2
+    if warning:
+        print(warning, file=sys.stderr)
+    return publish_once_cli(argv, 'trajectory', JointTrajectory, args.topic, message, args.wait,
                             lambda topic: f'sent {len(trajectory.times)} points over '
                                           f'{trajectory.duration:g} s ({", ".join(AXES)}) '
                                           f'to {topic}')
