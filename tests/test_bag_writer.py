@@ -358,3 +358,26 @@ def test_full_disk_exact_counts_and_recovery_elsewhere(tmp_path: Path, storage: 
     if storage == 'mcap':
         assert_chunks_hold_messages(out / 'bag.mcap')
         assert_rosbag2_layout(out / 'bag.mcap')
+
+
+def test_recover_elsewhere_brings_a_bag_of_another_writer_to_rosbag2s_layout(
+        tmp_path: Path) -> None:
+    """A bag rosbags wrote (ros_distro rosbags, no topic_type_hash) comes out as ours do."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    src = tmp_path / 'theirs'
+    with Writer(src, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection('/a', 'std_msgs/msg/UInt32', typestore=TS)
+        for i in range(50):
+            writer.write(conn, 1_000 + i, _uint32(i))
+    rep = recover(src, output=tmp_path / 'ours')
+    assert rep.counts == {'/a': 50}
+    summary = assert_rosbag2_layout(tmp_path / 'ours' / 'theirs.mcap')
+    assert_chunks_hold_messages(tmp_path / 'ours' / 'theirs.mcap')
+    (ch,) = summary.channels.values()
+    assert ch.metadata['topic_type_hash'] == TS.hash_rihs01('std_msgs/msg/UInt32')
+    meta = YAML(typ='safe').load((tmp_path / 'ours' / 'metadata.yaml').read_text())
+    assert meta['rosbag2_bagfile_information']['ros_distro'] == 'jazzy'
+    with AnyReader([tmp_path / 'ours']) as r:
+        assert [int.from_bytes(raw[4:8], 'little') for _, _, raw in r.messages()] == list(
+            range(50))

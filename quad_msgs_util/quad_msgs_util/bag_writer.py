@@ -317,6 +317,11 @@ def _with_type_hashes(topics: Sequence[BagTopic]) -> list[BagTopic]:
     return out
 
 
+def _jazzy_type_hash(msgtype: str) -> str:
+    definition = message_definition(jazzy_typestore(), msgtype)
+    return definition.rihs01 if definition is not None else ''
+
+
 def _merge_topics(per_file: Sequence[Sequence[BagTopic]]) -> list[BagTopic]:
     seen: dict[tuple[str, str], BagTopic] = {}
     for topics in per_file:
@@ -427,7 +432,8 @@ def _recover_in_place(path: Path, storage: str, files: list[Path]) -> RecoveryRe
             else:
                 tmp = src.with_name(f'.{src.name}.recovering')
                 tmp.unlink(missing_ok=True)
-                topics, fstats, scan = recover_mcap(src, tmp, _information(storage))
+                topics, fstats, scan = recover_mcap(src, tmp, _information(storage),
+                                                    _jazzy_type_hash)
                 try:
                     os.replace(tmp, src)
                 except OSError as err:
@@ -456,7 +462,8 @@ def _recover_into(path: Path, storage: str, files: list[Path], target: Path) -> 
             fstats.path = dst
             store_metadata(dst, _information(storage)(topics, fstats))
         else:
-            topics, fstats, scan = recover_mcap(src, dst, _information(storage))
+            topics, fstats, scan = recover_mcap(src, dst, _information(storage),
+                                                _jazzy_type_hash)
             dropped += scan.dropped_bytes
         topics_per_file.append(topics)
         stats.append(fstats)

@@ -319,8 +319,9 @@ def summary_of_complete(path: Path) -> tuple[list[BagTopic], FileStats] | None:
 class _Rewriter:
     """Copies schemas, channels and messages met in a scan into a new McapFile."""
 
-    def __init__(self, out: McapFile) -> None:
+    def __init__(self, out: McapFile, type_hash: Callable[[str], str] | None) -> None:
         self.out = out
+        self.type_hash = type_hash
         self.channels: dict[int, int] = {}
         self.schemas: dict[int, int] = {}
         self.topics: dict[int, BagTopic] = {}
@@ -332,8 +333,12 @@ class _Rewriter:
             if schema is not None and schema.id not in self.schemas:
                 self.schemas[schema.id] = self.out.add_schema(
                     schema.name, schema.encoding, schema.data)
+            metadata = dict(ch.metadata)
+            if not metadata.get('topic_type_hash') and schema is not None and self.type_hash:
+                metadata['topic_type_hash'] = self.type_hash(schema.name)  # older writers
             cid = self.out.add_channel(ch.topic, self.schemas.get(ch.schema_id, 0),
-                                       dict(ch.metadata), ch.message_encoding)
+                                       metadata, ch.message_encoding)
+            ch = Channel(ch.id, ch.topic, ch.message_encoding, metadata, ch.schema_id)
             self.channels[ch.id] = cid
             self.topics[cid] = channel_topic(ch, scan.schemas, cid)
         return self.channels[ch.id]
@@ -349,16 +354,18 @@ def recover_mcap(
     src: Path,
     dst: Path,
     information: Callable[[list[BagTopic], FileStats], dict[str, Any]],
+    type_hash: Callable[[str], str] | None = None,
 ) -> tuple[list[BagTopic], FileStats, McapScan]:
     """
     Write the readable prefix of ``src`` as a complete MCAP file ``dst`` (which must not exist).
 
     Every whole chunk is kept, the records after the first broken one are dropped.
-    ``information(topics, stats)`` returns the metadata mapping for the ``rosbag2`` record.
+    ``information(topics, stats)`` returns the metadata mapping for the ``rosbag2`` record;
+    ``type_hash(msgtype)`` fills in the ``topic_type_hash`` of channels written without one.
     On failure ``dst`` is removed and BagWriterError raised; ``src`` is never modified.
     """
     out = McapFile(dst)
-    rewriter = _Rewriter(out)
+    rewriter = _Rewriter(out, type_hash)
     try:
         scan = scan_mcap(src, rewriter.message)
         for ch in scan.channels.values():  # topics that never had a message survive too
