@@ -97,8 +97,10 @@ def command_voltages(names: Sequence[str], efforts: Sequence[float],
     """
     names = list(names)
     efforts = list(efforts)
-    allowed = ', '.join(rotors)
-    if names:
+    if len(names) == len(efforts) == len(rotors) and tuple(names) == tuple(rotors):
+        pass  # in rotor order, as our controller sends it: valid names, nothing to reorder
+    elif names:
+        allowed = ', '.join(rotors)
         unknown = [n for n in names if n not in rotors]
         if unknown:
             raise CommandError('unknown_name', f'motor command joint names {quoted(unknown)} '
