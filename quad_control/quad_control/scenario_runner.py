@@ -9,16 +9,15 @@ with SIGINT and returns the bag. It never interprets the physics itself.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 import os
 import re
 import signal
-import subprocess
 import sys
 import time
 from typing import Callable, Optional, Sequence
 
 from quad_control.scenario import Scenario
+from quad_msgs_util.managed_process import ManagedProcess
 
 #: Topics every scenario bag holds.
 RECORDED_TOPICS = ('imu', 'attitude', 'rotor_speeds', 'motor_command', 'attitude_reference',
@@ -31,28 +30,6 @@ PROGRESS = re.compile(r'sim time ([0-9.]+) s of')
 
 class RunnerError(RuntimeError):
     """A process of the run failed or did not come up; the message says which and why."""
-
-
-@dataclass
-class ManagedProcess:
-    """A child process with its log file."""
-
-    name: str
-    process: subprocess.Popen
-    log_path: str
-
-    def log_text(self) -> str:
-        """Everything the process printed so far."""
-        try:
-            with open(self.log_path, encoding='utf-8', errors='replace') as stream:
-                return stream.read()
-        except OSError:
-            return ''
-
-    def last_line(self) -> str:
-        """Return the last non-empty line it printed (for error messages)."""
-        lines = [line for line in self.log_text().splitlines() if line.strip()]
-        return lines[-1] if lines else '(no output)'
 
 
 def executable(package: str, name: str) -> str:
@@ -151,26 +128,21 @@ class ScenarioRun:
         self.processes: list[ManagedProcess] = []
 
     def _start(self, name: str, command: Sequence[str]) -> ManagedProcess:
-        """Start a child with its output in logs/<name>.log."""
-        log_path = os.path.join(self.log_dir, f'{name}.log')
-        with open(log_path, 'w', encoding='utf-8') as log:
-            process = subprocess.Popen(list(command), stdout=log, stderr=subprocess.STDOUT,
-                                       env=self.env, stdin=subprocess.DEVNULL)
-        managed = ManagedProcess(name, process, log_path)
+        """Start a child (in our session: see ManagedProcess) with output in logs/<name>.log."""
+        managed = ManagedProcess(name, command, self.env, own_session=False,
+                                 log_path=os.path.join(self.log_dir, f'{name}.log'))
         self.processes.append(managed)
         return managed
 
     def _wait_for_text(self, managed: ManagedProcess, text: str, timeout: float) -> None:
         """Wait until the child printed ``text``; fail if it exits or times out."""
-        deadline = time.monotonic() + timeout
-        while text not in managed.log_text():
-            if managed.process.poll() is not None:
-                raise RunnerError(f'{managed.name} exited with code {managed.process.returncode}'
-                                  f' before it was ready: {managed.last_line()}')
-            if time.monotonic() > deadline:
-                raise RunnerError(f'{managed.name} not ready within {timeout:g} s (waited for '
-                                  f'"{text}"): {managed.last_line()}')
-            time.sleep(0.05)
+        if managed.first_line(re.escape(text), timeout) is not None:
+            return
+        if not managed.running():
+            raise RunnerError(f'{managed.name} exited with code {managed.returncode} before it '
+                              f'was ready: {managed.last_line()}')
+        raise RunnerError(f'{managed.name} not ready within {timeout:g} s (waited for '
+                          f'"{text}"): {managed.last_line()}')
 
     def run(self) -> str:
         """Run the scenario; return the bag path. Children are always stopped."""
@@ -259,39 +231,31 @@ class ScenarioRun:
         scenario = self.scenario
         wall_limit = 120.0 + 20.0 * scenario.duration
         start = time.monotonic()
-        while plant.process.poll() is None:
+        while plant.running():
             for managed in self.processes:
-                if managed is not plant and managed.process.poll() is not None:
+                if managed is not plant and not managed.running():
                     raise RunnerError(f'{managed.name} died during the run (code '
-                                      f'{managed.process.returncode}): {managed.last_line()}')
+                                      f'{managed.returncode}): {managed.last_line()}')
             elapsed = time.monotonic() - start
             if elapsed > wall_limit:
                 raise RunnerError(f'plant did not finish {scenario.duration:g} s of simulated '
                                   f'time within {wall_limit:g} s: {plant.last_line()}')
             if self.progress is not None:
-                found = PROGRESS.findall(plant.log_text()[-2000:])
+                found = PROGRESS.findall(plant.text()[-2000:])
                 fraction = float(found[-1]) / scenario.duration if found else 0.0
                 self.progress(min(fraction, 1.0), elapsed)
             time.sleep(0.2)
-        if plant.process.returncode != 0:
-            raise RunnerError(f'plant exited with code {plant.process.returncode}: '
-                              f'{plant.last_line()}')
+        if plant.returncode != 0:
+            raise RunnerError(f'plant exited with code {plant.returncode}: {plant.last_line()}')
 
     def stop_all(self) -> None:
-        """SIGINT every child still running (recorder last), then wait; SIGKILL stragglers."""
+        """Stop every child (recorder last): SIGINT, 15 s, SIGTERM, 15 s, then SIGKILL."""
         order = sorted(self.processes, key=lambda m: m.name == 'recorder')
         for managed in order:
-            if managed.process.poll() is None:
-                managed.process.send_signal(signal.SIGINT)
-                try:
-                    managed.process.wait(timeout=15.0)
-                except subprocess.TimeoutExpired:
-                    managed.process.kill()
-                    managed.process.wait()
-        failures = [m for m in self.processes
-                    if m.process.returncode not in (0, None, -signal.SIGINT)]
+            managed.stop(timeout=30.0)
+        failures = [m for m in self.processes if m.returncode not in (0, -signal.SIGINT)]
         if failures and sys.exc_info()[0] is None:
-            names = ', '.join(f'{m.name} ({m.process.returncode})' for m in failures)
+            names = ', '.join(f'{m.name} ({m.returncode})' for m in failures)
             raise RunnerError(f'children exited with errors: {names}; see {self.log_dir}')
 
 
