@@ -283,3 +283,24 @@ def test_scenario_files_select_the_new_laws_and_their_gains():
                               ('setpoint_deg', [0.0, 86.0, 0.0], '85')):
         with pytest.raises(ScenarioError, match=match):
             scenario_from_mapping(dict(base, **{key: value}), 'here.yaml')
+
+
+@pytest.mark.parametrize('law', ['lyapunov', 'fuzzy'])
+def test_the_paper_closed_loop_is_the_same_on_both_attitude_models(law):
+    """Quaternion (default) and Euler plant: the paper's loops agree to 1e-10 rad."""
+    references = {'lyapunov': ReferenceGenerator((math.radians(20.0), 0.0, 0.0))}
+    if law == 'fuzzy':
+        from quad_control.reference import PAPER_TRACKING, sinusoid_trajectory
+        generator = ReferenceGenerator()
+        generator.set_trajectory(sinusoid_trajectory(
+            PAPER_TRACKING['amplitudes'], PAPER_TRACKING['frequencies'], 6.0, 0.05), 0.0)
+        references['fuzzy'] = generator
+    runs = []
+    for model in ('euler', 'quaternion'):
+        simulation = Simulation(VEHICLE, 'attitude', attitude_model=model)
+        log = run_closed_loop(simulation, AttitudeController(VEHICLE, law), references[law],
+                              6.0, 0.002)
+        runs.append(np.array([[p.roll, p.pitch, p.yaw] for p in log.plant]))
+    assert np.ptp(runs[0][:, 0]) > math.radians(5.0)
+    # Measured on the full paper scenarios: 7e-15 rad (roll step), 1e-11 rad (fuzzy tracking).
+    assert np.abs(runs[0] - runs[1]).max() < 1e-10
