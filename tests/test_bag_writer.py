@@ -10,6 +10,7 @@ import subprocess
 import sys
 import threading
 import time
+from typing import Any
 
 from mcap_checks import assert_chunks_hold_messages, assert_rosbag2_layout
 import pytest
@@ -381,3 +382,36 @@ def test_recover_elsewhere_brings_a_bag_of_another_writer_to_rosbag2s_layout(
     with AnyReader([tmp_path / 'ours']) as r:
         assert [int.from_bytes(raw[4:8], 'little') for _, _, raw in r.messages()] == list(
             range(50))
+
+
+def test_interrupted_recovery_leaves_no_partial_copy(tmp_path: Path,
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    """Ctrl-C (or a failure) in the middle of a rewrite: the bag as it was, nothing half-made."""
+    from quad_msgs_util import mcap_storage
+
+    src = tmp_path / 'src'
+    w = BagWriter(src, 'mcap', flush_period=1e9)
+    conn = w.add_topic('/a', 'std_msgs/msg/UInt32', [offered_qos()])
+    for i in range(300):
+        w.write(conn, 10_000 + i, _uint32(i))
+    w.flush()  # then "killed": no summary, no metadata.yaml
+    before = (src / 'src.mcap').read_bytes()
+    real_write = mcap_storage.McapFile.write
+    calls = []
+
+    def interrupted(self: Any, *args: Any) -> bool:
+        calls.append(1)
+        if len(calls) == 100:
+            raise KeyboardInterrupt
+        return real_write(self, *args)
+    monkeypatch.setattr(mcap_storage.McapFile, 'write', interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        recover(src)
+    assert sorted(p.name for p in src.iterdir()) == ['src.mcap']
+    assert (src / 'src.mcap').read_bytes() == before
+    calls.clear()
+    with pytest.raises(KeyboardInterrupt):
+        recover(src, output=tmp_path / 'out')
+    assert not (tmp_path / 'out').exists()
+    monkeypatch.undo()
+    assert recover(src).counts == {'/a': 300}

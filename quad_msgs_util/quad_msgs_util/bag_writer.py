@@ -446,7 +446,11 @@ def _recover_in_place(path: Path, storage: str, files: list[Path]) -> RecoveryRe
         stats.append(fstats)
     info = bag_information(storage, _with_type_hashes(_merge_topics(topics_per_file)), stats,
                            RECOVERED_BY)
-    write_metadata_yaml(path, info)
+    try:
+        write_metadata_yaml(path, info)
+    except BagWriterError as err:
+        err.storage_recovered = True  # the storage files are whole; only metadata.yaml is not
+        raise
     return _report(path, storage, stats, dropped, repaired)
 
 

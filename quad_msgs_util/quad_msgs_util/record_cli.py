@@ -101,17 +101,30 @@ def format_counts(counts: dict[str, int]) -> str:
 
 
 def _recover(path: str, force: bool, output: str | None) -> int:
+    previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         rep = recover(path, force=force, output=output)
     except BagDiskFullError as err:
-        where = ('nothing was changed; recover into a directory on another disk with '
-                 '-o/--output DIR') if output is None else 'nothing was written'
+        if err.storage_recovered:
+            where = 'the storage file is whole, only metadata.yaml is missing: free some space '
+            where += 'and run --recover again'
+        elif output is None:
+            where = ('nothing was changed; recover into a directory on another disk with '
+                     '-o/--output DIR')
+        else:
+            where = 'nothing was written'
         sys.stderr.write(f'record: error: {err}; {where}\n')
         _print_recoverable(path)
         return 1
     except BagWriterError as err:
         sys.stderr.write(f'record: error: {err}\n')
         return 1
+    except KeyboardInterrupt:
+        sys.stderr.write('record: interrupted; no partial copy is left, run --recover again\n')
+        return 130
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     repaired = ', '.join(rep.repaired_files) or 'none'
     print(f'recovered {rep.path} ({rep.storage}): {rep.message_count} messages, '
           f'repaired files: {repaired}, dropped {rep.dropped_bytes} bytes of a partial record')
@@ -127,6 +140,11 @@ def _print_recoverable(path: str) -> None:
         return
     print(f'{path} holds {sum(counts.values())} recoverable messages:')
     print(format_counts(counts), flush=True)
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    """SIGINT/SIGTERM during a recovery: unwind (the partial copy is removed), then exit."""
+    raise KeyboardInterrupt
 
 
 class _StopFlag:

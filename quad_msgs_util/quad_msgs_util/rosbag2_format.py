@@ -44,6 +44,9 @@ NEVER = 2**63 - 1
 class BagWriterError(Exception):
     """A bag could not be written or recovered; the message is one line for the user."""
 
+    #: set by recovery when the storage files were made whole but metadata.yaml was not written
+    storage_recovered = False
+
 
 class BagDiskFullError(BagWriterError):
     """Writing failed because the file system is full (or the quota is used up)."""
