@@ -22,7 +22,7 @@ from typing import Any, Mapping, Optional, Sequence, Union
 from quad_control.fuzzy_lyapunov import FuzzyLyapunovLaw
 from quad_control.laws.geometric import GeometricLaw
 from quad_control.laws.lqr import LqrLaw
-from quad_control.laws.parameters import ParameterSpec
+from quad_control.laws.parameters import ParameterSpec, validated
 from quad_control.laws.pid import PidLaw
 from quad_control.lyapunov import DEFAULT_GAINS, LyapunovLaw
 from quad_control.mixer import Mixer
@@ -125,7 +125,6 @@ class AttitudeController:
         LQR recomputes its gains; PID clamps its integrators to new limits.
         """
         grouped = split_law_parameters(values)
-        from quad_control.laws.parameters import validated
         for name, updates in grouped.items():
             validated(TABLE_LAWS[name].PARAMETERS, self.laws[name].parameters,  # type: ignore
                       updates)
@@ -158,15 +157,13 @@ class AttitudeController:
         if law == self.law_name:
             return
         elapsed = now - self._switch_time
-        blending_back = self._previous_law == law and 0.0 <= elapsed < self.blend_time
-        if not blending_back:
-            # A stateful law (PID) starts afresh; one still fading out keeps its live state.
-            self.laws[law].reset()
-        if blending_back:
-            # Switching back mid-blend: continue from the torque actually applied.
+        if self._previous_law == law and 0.0 <= elapsed < self.blend_time:
+            # Switching back mid-blend: continue from the torque actually applied. The law
+            # was evaluated all along while fading out, so a stateful one keeps its state.
             self._switch_time = now - (1.0 - elapsed / self.blend_time) * self.blend_time
             self._previous_law = self.law_name
         else:
+            self.laws[law].reset()  # a stateful law (PID) starts afresh
             self._previous_law = self.law_name if self.blend_time > 0.0 else None
             self._switch_time = now
         self.law_name = law
