@@ -13,6 +13,10 @@ and no later time is known. Each backward jump is counted (the recorder warns on
 and reports the counts at the end); the messages so stamped are counted too, so a user knows
 how many of a bag's times were held. When the clock passes the held time again, stamps follow
 it as before. Header stamps inside the messages are never touched.
+
+Not covered: a rogue clock that jumps *forward* cannot be told from a real one here, and holds
+every later stamp at its time until the real clock catches up; the backward jump that follows
+it (the real clock again) is warned about as above.
 """
 
 from __future__ import annotations
