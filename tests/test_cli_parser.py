@@ -25,3 +25,11 @@ def test_the_bag_tools_use_it(module, capsys):
         parser.parse_args(['--no-such-option'])
     lines = capsys.readouterr().err.splitlines()
     assert len(lines) == 1 and lines[0].startswith(f'{parser.prog}: error: '), lines
+
+
+def test_run_scenario_uses_it(capsys):
+    from quad_control.run_scenario_cli import parse_arguments
+    with pytest.raises(SystemExit) as stop:
+        parse_arguments([])
+    assert stop.value.code == 2
+    assert capsys.readouterr().err == 'run_scenario: error: give scenario files, --paper or --all\n'

@@ -30,6 +30,7 @@ from quad_control.closed_loop import run_closed_loop
 from quad_control.fuzzy import default_fuzzy_file, load_fuzzy_controller_file
 from quad_control.scenario import load_scenario, Scenario, ScenarioError
 from quad_control.scenario_runner import progress_bar, RunnerError, ScenarioRun
+from quad_msgs_util.cli_parser import OneLineErrorParser
 from quad_plant.simulation import Simulation
 from quad_plant.vehicle import load_vehicle, VehicleFileError
 
@@ -41,7 +42,7 @@ MARKER = '.quad_scenario_output'
 
 def parse_arguments(argv: Sequence[str]) -> argparse.Namespace:
     """Command-line options."""
-    parser = argparse.ArgumentParser(prog='run_scenario', description=(
+    parser = OneLineErrorParser(prog='run_scenario', description=(
         'Run scenarios with the plant and controller nodes over DDS (lockstep by default), '
         'record a bag of each, analyse it and write figures and reports.'))
     parser.add_argument('scenarios', nargs='*', help='scenario YAML files')
