@@ -32,4 +32,5 @@ def test_run_scenario_uses_it(capsys):
     with pytest.raises(SystemExit) as stop:
         parse_arguments([])
     assert stop.value.code == 2
-    assert capsys.readouterr().err == 'run_scenario: error: give scenario files, --paper or --all\n'
+    error = capsys.readouterr().err
+    assert error == 'run_scenario: error: give scenario files, --paper or --all\n'
