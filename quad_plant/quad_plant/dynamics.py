@@ -43,12 +43,6 @@ from typing import Callable, Sequence
 from quad_plant.vehicle import VehicleParameters
 
 ATTITUDE_MODELS = ('quaternion', 'euler')
-ATTITUDE_STATE_SIZE = 10
-FREE_FLIGHT_STATE_SIZE = 16
-ROLL, PITCH, YAW, P, Q, R = range(6)
-ROTORS = slice(6, 10)
-POSITION = slice(10, 13)
-VELOCITY = slice(13, 16)
 
 #: f(state, voltages, b, d, disturbance_torque) -> state derivative
 Derivative = Callable[[Sequence[float], Sequence[float], float, float, Sequence[float]],
