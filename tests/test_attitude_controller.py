@@ -275,6 +275,9 @@ def test_scenario_files_select_the_new_laws_and_their_gains():
     assert scenario.controller == 'geometric'
     assert scenario.law_parameters == {'geometric.k_r': 25.0, 'pid.yaw_rate_p': 0.1}
     assert scenario.initial_attitude[1] == pytest.approx(math.radians(120.0))
+    from quad_control.scenario_runner import controller_parameters
+    ros = controller_parameters(scenario, lockstep=True)
+    assert ros['controller'] == 'geometric' and ros['geometric.k_r'] == 25.0
     for key, value, match in (('parameters', {'geometric.k_r': -1.0}, 'geometric.k_r'),
                               ('parameters', {'lqr.bad': 1.0}, 'lqr.bad'),
                               ('parameters', [1.0], 'must map'),

@@ -101,6 +101,8 @@ def controller_parameters(scenario: Scenario, lockstep: bool) -> dict[str, objec
     }
     if scenario.fuzzy_file:
         parameters['fuzzy_file'] = scenario.fuzzy_file
+    # Law table parameters (pid.*, lqr.*, geometric.*), by the names the node declares.
+    parameters.update(scenario.law_parameters)
     return parameters
 
 
