@@ -378,3 +378,15 @@ def test_readme_and_config_follow_the_parameter_table() -> None:
             parsed = [float(v) for v in value.strip('[]').split(',')]
         assert check_value(spec, parsed) is None, (name, value)
         assert parsed == spec.default, f'plant.yaml {name} = {value}, table {spec.default}'
+
+
+def test_the_supervision_imports_no_ros() -> None:
+    """Pure modules: importing them loads no rclpy and no message package."""
+    import subprocess
+    import sys
+    code = ('import sys, quad_plant.supervisor, quad_plant.plant_parameters; '
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in "
+            "('rclpy', 'sensor_msgs', 'diagnostic_msgs', 'rcl_interfaces')))")
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == '[]'
