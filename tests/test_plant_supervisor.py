@@ -24,6 +24,7 @@ Every fault is injected with explicit times, so nothing here sleeps or depends o
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 import re
 from typing import Any
@@ -40,6 +41,7 @@ V_MIN, V_MAX, HOVER = 0.0, 12.0, 5.888
 NS = 1_000_000_000
 WALL_NS = 1_797_000_000 * NS  # a plant clock reading in realtime (ROS time = wall clock)
 CAPPED = MAX_ECHO + 40  # the cap plus its '... (N more characters)'
+EXAMPLES = int(os.environ.get('QUAD_PROPERTY_EXAMPLES', '200')) * 2  # tools/soak.sh raises it
 
 
 def supervisor(time_mode: str = 'realtime', now: float = 100.0, **settings: Any
@@ -75,7 +77,7 @@ def is_valid(names: list[str], efforts: list[float]) -> bool:
     return all(math.isfinite(v) for v in efforts)
 
 
-@settings(max_examples=400, deadline=None, database=None)
+@settings(max_examples=EXAMPLES, deadline=None, database=None)
 @given(names=name_lists, efforts=efforts_lists)
 def test_any_command_is_applied_in_range_or_counted_under_its_kind(names: list[str],
                                                                    efforts: list[float]
