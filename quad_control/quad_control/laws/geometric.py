@@ -65,13 +65,6 @@ def transpose(a: Matrix) -> Matrix:
     return tuple(zip(*a))  # type: ignore[return-value]
 
 
-def multiply(a: Matrix, b: Matrix) -> Matrix:
-    """Matrix product a b."""
-    columns = tuple(zip(*b))
-    return tuple(tuple(sum(x * y for x, y in zip(row, column)) for column in columns)
-                 for row in a)  # type: ignore[return-value]
-
-
 def apply(a: Matrix, v: Vector) -> Vector:
     """Matrix-vector product a v."""
     return tuple(row[0] * v[0] + row[1] * v[1] + row[2] * v[2] for row in a)  # type: ignore
@@ -93,12 +86,21 @@ def body_rates_of_euler_rates(roll: float, pitch: float, roll_rate: float,
 
 
 def attitude_errors(rotation: Matrix, desired: Matrix) -> tuple[float, Vector, Matrix]:
-    """Return Psi, e_R and R_d^T R."""
-    error = multiply(transpose(desired), rotation)
-    psi = 0.5 * (3.0 - error[0][0] - error[1][1] - error[2][2])
-    e_r = (0.5 * (error[2][1] - error[1][2]), 0.5 * (error[0][2] - error[2][0]),
-           0.5 * (error[1][0] - error[0][1]))
-    return psi, e_r, error
+    """Return Psi, e_R and E = R_d^T R (written out: this runs at every control update)."""
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = desired
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rotation
+    e00 = a00 * r00 + a10 * r10 + a20 * r20
+    e01 = a00 * r01 + a10 * r11 + a20 * r21
+    e02 = a00 * r02 + a10 * r12 + a20 * r22
+    e10 = a01 * r00 + a11 * r10 + a21 * r20
+    e11 = a01 * r01 + a11 * r11 + a21 * r21
+    e12 = a01 * r02 + a11 * r12 + a21 * r22
+    e20 = a02 * r00 + a12 * r10 + a22 * r20
+    e21 = a02 * r01 + a12 * r11 + a22 * r21
+    e22 = a02 * r02 + a12 * r12 + a22 * r22
+    psi = 0.5 * (3.0 - e00 - e11 - e22)
+    e_r = (0.5 * (e21 - e12), 0.5 * (e02 - e20), 0.5 * (e10 - e01))
+    return psi, e_r, ((e00, e01, e02), (e10, e11, e12), (e20, e21, e22))
 
 
 def antipodal_axis(error: Matrix, psi: float, e_r: Vector) -> Vector:
@@ -166,11 +168,14 @@ class GeometricLaw:
             if size < self.floor:
                 axis = antipodal_axis(error, psi, e_r)
                 e_r = (axis[0] * self.floor, axis[1] * self.floor, axis[2] * self.floor)
-        desired_rates = body_rates_of_euler_rates(reference.roll, reference.pitch,
-                                                  reference.roll_rate, reference.pitch_rate,
-                                                  reference.yaw_rate)
         relative = transpose(error)  # R^T R_d
-        carried = apply(relative, desired_rates)
+        if reference.roll_rate or reference.pitch_rate or reference.yaw_rate:
+            desired_rates = body_rates_of_euler_rates(
+                reference.roll, reference.pitch, reference.roll_rate, reference.pitch_rate,
+                reference.yaw_rate)
+            carried = apply(relative, desired_rates)
+        else:
+            carried = (0.0, 0.0, 0.0)
         e_w = (state.p - carried[0], state.q - carried[1], state.r - carried[2])
         return psi, e_r, e_w, carried, relative
 
