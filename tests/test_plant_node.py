@@ -278,3 +278,13 @@ def test_startup_overrides_checked_before_declaring(ros_domain_id: int) -> None:
         assert node.supervisor.settings.command_timeout == 0.2
         described = node.describe_parameter('command_timeout')
         assert described.floating_point_range[0].to_value == 60.0
+
+
+def test_graph_query_after_context_shutdown_is_a_clean_stop(ros_domain_id: int) -> None:
+    """A signal shuts the context down while the sources timer runs: a normal stop."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    with plant(ros_domain_id) as node:
+        rclpy.shutdown(context=node.context)
+        with pytest.raises(ExternalShutdownException):
+            node._count_command_sources()
