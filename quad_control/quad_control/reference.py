@@ -49,9 +49,10 @@ class SampledTrajectory:
         """
         Check and keep the samples; raise a one-line ValueError naming the first bad point.
 
-        The checks run on numpy arrays (a 10,000-point trajectory in about a millisecond:
-        the controller builds one in its control thread); the samples are kept as lists,
-        which :meth:`sample` reads faster than arrays.
+        The checks run on numpy arrays and the samples stay in them (the controller builds
+        a trajectory of up to max_trajectory_points in its control thread: turning 5,000
+        rows into Python lists took longer than all the checks); :meth:`sample` takes the
+        two rows it interpolates as lists, and the times as a list for ``bisect``.
         """
         unknown = [a for a in axes if a not in AXES]
         if unknown or len(set(axes)) != len(axes) or not axes:
@@ -88,9 +89,18 @@ class SampledTrajectory:
                                  ' must be finite')
         self.axes = tuple(axes)
         self.times: list[float] = t.tolist()
-        self.positions: list[list[float]] = rows['positions'].tolist()
-        self.velocities: Optional[list[list[float]]] = (
-            rows['velocities'].tolist() if velocities is not None else None)
+        self._positions = rows['positions']
+        self._velocities = rows.get('velocities')
+
+    @property
+    def positions(self) -> list[list[float]]:
+        """Return the position rows [rad] as lists."""
+        return self._positions.tolist()
+
+    @property
+    def velocities(self) -> Optional[list[list[float]]]:
+        """Return the rate rows [rad/s] as lists, or None when the samples have none."""
+        return None if self._velocities is None else self._velocities.tolist()
 
     @property
     def duration(self) -> float:
@@ -106,18 +116,18 @@ class SampledTrajectory:
         """
         times = self.times
         if t <= times[0]:
-            return list(self.positions[0]), [0.0] * len(self.axes)
+            return self._positions[0].tolist(), [0.0] * len(self.axes)
         if t >= times[-1]:
-            return list(self.positions[-1]), [0.0] * len(self.axes)
+            return self._positions[-1].tolist(), [0.0] * len(self.axes)
         i = bisect.bisect_right(times, t) - 1
         t0, t1 = times[i], times[i + 1]
         h = t1 - t0
         s = (t - t0) / h
-        p0, p1 = self.positions[i], self.positions[i + 1]
-        if self.velocities is None:
+        p0, p1 = self._positions[i].tolist(), self._positions[i + 1].tolist()
+        if self._velocities is None:
             return ([a + s * (b - a) for a, b in zip(p0, p1)],
                     [(b - a) / h for a, b in zip(p0, p1)])
-        v0, v1 = self.velocities[i], self.velocities[i + 1]
+        v0, v1 = self._velocities[i].tolist(), self._velocities[i + 1].tolist()
         s2, s3 = s * s, s * s * s
         h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2
         d00, d10, d01, d11 = 6 * s2 - 6 * s, 3 * s2 - 4 * s + 1, -6 * s2 + 6 * s, 3 * s2 - 2 * s
@@ -136,7 +146,7 @@ def _names(axes: Sequence[str]) -> list[str]:
 def _matrix(rows: Sequence[Sequence[float]], width: int, label: str) -> np.ndarray:
     """Return the rows as an (N, width) float array; a ValueError names the first bad row."""
     if isinstance(rows, np.ndarray) and rows.ndim == 2 and rows.shape[1] == width:
-        return rows.astype(np.float64, copy=False)
+        return np.array(rows, dtype=np.float64)  # a copy: the caller keeps its array
     for index, row in enumerate(rows):
         if len(row) != width:
             raise ValueError(f'trajectory point {index}: {len(row)} {label} for {width} '

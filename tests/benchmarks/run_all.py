@@ -9,6 +9,7 @@ bench_controllers.py   fuzzy 3-axis vs scikit-fuzzy; Lyapunov law, controller up
 bench_dds.py           lockstep steps/s, realtime 500 Hz latency and missed cycles,
                        bare rclpy ping-pong as the floor
 bench_recorder.py      recorder max zero-loss rate; bag analysis vs rosbags
+bench_trajectory.py    worst motor-command gap while the controller takes a large trajectory
 =====================  ===========================================================
 
 then prints one table (metric, ours, reference, ratio, target, result; ratio = speed of ours
@@ -50,6 +51,8 @@ BENCHMARKS = (
     ('dds', 'bench_dds.py', 0, 420.0, ('DDS lockstep control steps/s', '>= 1000/s')),
     ('recorder', 'bench_recorder.py', 3, 300.0, ('recorder max zero-loss total rate',
                                                  '>= 10000/s')),
+    ('trajectory', 'bench_trajectory.py', 6, 180.0, ('worst command stamp gap, 5000-point '
+                                                     'trajectory', '<= 10 ms')),
 )
 
 
