@@ -31,7 +31,7 @@ class MixerOutput:
     rotor_speeds: tuple[float, float, float, float]
     voltages: tuple[float, float, float, float]
     saturated: bool
-    #: (T, U1, U2, U3) the rotor speeds actually give (equal to the request unless saturated)
+    #: (T, U1, U2, U3) the rotor speeds actually give (the request itself unless saturated)
     achieved: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     #: per axis (U1, U2, U3): +1 if less than requested was given, -1 if more (i.e. the
     #: request was cut in the negative direction), 0 if given in full: what an integrator
@@ -49,6 +49,9 @@ class Mixer:
         motor = vehicle.motor
         self.max_speed = motor.steady_speed(motor.voltage_max, self.d)
         self.min_speed = motor.steady_speed(motor.voltage_min, self.d)
+        self._low, self._high = self.min_speed ** 2, self.max_speed ** 2
+        self._steady_voltage = motor.steady_voltage
+        self._voltage_min, self._voltage_max = motor.voltage_min, motor.voltage_max
 
     def mix(self, thrust: float, u1: float, u2: float, u3: float) -> MixerOutput:
         """Rotor speeds and voltages for thrust [N], U1, U2 [N] and U3 [N m]."""
@@ -57,25 +60,28 @@ class Mixer:
         sum24 = 0.5 * (thrust / b - u3 / d)
         squares = [0.5 * (sum13 - u2 / b), 0.5 * (sum24 - u1 / b),
                    0.5 * (sum13 + u2 / b), 0.5 * (sum24 + u1 / b)]
-        low, high = self.min_speed ** 2, self.max_speed ** 2
-        saturated = not all(low <= square <= high for square in squares)
+        low, high = self._low, self._high
+        s1, s2, s3, s4 = squares
+        saturated = not (low <= s1 <= high and low <= s2 <= high and low <= s3 <= high
+                         and low <= s4 <= high)
         if saturated:
             squares = self._desaturate(thrust, u1, u2, u3, low, high)
-        speeds = tuple(math.sqrt(min(max(square, low), high)) for square in squares)
-        motor = self.vehicle.motor
-        voltages = tuple(min(max(motor.steady_voltage(w, d), motor.voltage_min),
-                             motor.voltage_max) for w in speeds)
+        sqrt = math.sqrt
+        speeds = tuple(sqrt(low if q < low else high if q > high else q) for q in squares)
+        voltage, v_min, v_max = self._steady_voltage, self._voltage_min, self._voltage_max
+        voltages = tuple(min(max(voltage(w, d), v_min), v_max) for w in speeds)
+        if not saturated:
+            # The exact inverse: the request is what the rotors give (up to rounding).
+            return MixerOutput(speeds, voltages, False,  # type: ignore[arg-type]
+                               (thrust, u1, u2, u3))
         s1, s2, s3, s4 = (w * w for w in speeds)
         achieved = (b * (s1 + s2 + s3 + s4), b * (s4 - s2), b * (s3 - s1),
                     d * (s1 - s2 + s3 - s4))
-        signs = (0, 0, 0)
-        if saturated:
-            scale = (b * high, b * high, d * high)
-            signs = tuple(  # type: ignore[assignment]
-                0 if abs(want - got) <= SATURATION_TOLERANCE * size
-                else (1 if want > got else -1)
-                for want, got, size in zip((u1, u2, u3), achieved[1:], scale))
-        return MixerOutput(speeds, voltages, saturated,  # type: ignore[arg-type]
+        scale = (b * high, b * high, d * high)
+        signs = tuple(0 if abs(want - got) <= SATURATION_TOLERANCE * size
+                      else (1 if want > got else -1)
+                      for want, got, size in zip((u1, u2, u3), achieved[1:], scale))
+        return MixerOutput(speeds, voltages, True,  # type: ignore[arg-type]
                            achieved, signs)  # type: ignore[arg-type]
 
     def _desaturate(self, thrust: float, u1: float, u2: float, u3: float, low: float,
