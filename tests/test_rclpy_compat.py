@@ -137,28 +137,20 @@ def test_executor_guard_conditions_are_its_wake_and_sigint_guards(ros_env):
         executor.shutdown()
 
 
-def test_executor_is_shut_down_follows_shutdown(ros_env):
+def test_lean_executor_keeps_its_own_tasks_and_shutdown_flag(ros_env):
+    """Tasks and the shutdown state go through the public create_task/shutdown, not privates."""
     with node_in_context(ros_env) as node:
         executor = LeanExecutor(context=node.context)
-        assert not compat.executor_is_shut_down(executor)
-        executor.shutdown()
-        assert compat.executor_is_shut_down(executor)
-
-
-def test_pending_tasks_drops_finished_ones(ros_env):
-    with node_in_context(ros_env) as node:
-        executor = LeanExecutor(context=node.context)
-        assert not compat.has_pending_tasks(executor)
         first = executor.create_task(lambda: 1)
         second = executor.create_task(lambda: 2)
-        assert compat.has_pending_tasks(executor)
-        assert compat.pending_tasks(executor) == [first, second]
-        first()
-        assert compat.pending_tasks(executor) == [second]
-        second()
-        assert compat.pending_tasks(executor) == []
-        assert not compat.has_pending_tasks(executor)
+        executor.spin_once(timeout_sec=0.1)
+        assert (first.result(), second.result()) == (1, 2)
+        assert executor._pending == []  # noqa: SLF001 - ours: finished tasks are dropped
         executor.shutdown()
+        executor.spin_once(timeout_sec=5.0)  # returns at once: nothing to run after shutdown
+        late = executor.create_task(lambda: 3)
+        executor.spin_once(timeout_sec=0.1)
+        assert not late.done()
 
 
 def test_bind_future_makes_the_executor_run_done_callbacks(ros_env):

@@ -53,11 +53,20 @@ def unpack(fmt: str, data: bytes, position: int, what: str) -> tuple:
         raise CdrError(f'{what} of {len(data)} bytes: truncated at byte {position}') from None
 
 
+_UINT32 = {'<': struct.Struct('<I'), '>': struct.Struct('>I')}
+
+
 def read_uint32(order: str, data: bytes, position: int, what: str) -> tuple[int, int]:
     """Read an aligned uint32 (a length or count) at ``position``; return it and the end."""
-    position = align(position, 4)
-    (value,) = unpack(f'{order}I', data, position, what)
+    position += -(position - ENCAPSULATION_SIZE) % 4  # align(position, 4), inlined: hot path
+    try:
+        (value,) = _UINT32[order].unpack_from(data, position)
+    except struct.error:
+        raise CdrError(f'{what} of {len(data)} bytes: truncated at byte {position}') from None
     return value, position + 4
+
+
+_HEADER = {'<': struct.Struct('<iII'), '>': struct.Struct('>iII')}
 
 
 def read_stamped_header(data: bytes) -> tuple[str, int, int, int]:
@@ -66,10 +75,11 @@ def read_stamped_header(data: bytes) -> tuple[str, int, int, int]:
 
     The frame_id is skipped (its length checked against the message's).
     """
-    order = byte_order(data)
-    if len(data) < 16:
+    if len(data) < 16 or data[0] != 0 or data[1] not in BYTE_ORDERS:
+        byte_order(data)  # raises the encapsulation error, if that is what is wrong
         raise CdrError(f'message of {len(data)} bytes: too short for a std_msgs/Header')
-    sec, nanosec, length = struct.unpack_from(f'{order}iII', data, 4)
+    order = BYTE_ORDERS[data[1]]
+    sec, nanosec, length = _HEADER[order].unpack_from(data, 4)
     if 16 + length > len(data):
         raise CdrError(f'frame_id of {length} bytes at byte 16: beyond the {len(data)}-byte '
                        'message')

@@ -36,6 +36,7 @@ SingleThreadedExecutor on any other.
 from __future__ import annotations
 
 import inspect
+import threading
 import time
 from typing import Any, Callable, Optional
 
@@ -44,7 +45,7 @@ from quad_msgs_util.rclpy_compat import WaitSet
 from rclpy.event_handler import EventHandler
 from rclpy.exceptions import InvalidHandle
 from rclpy.executors import Executor, ExternalShutdownException, TimeoutObject
-from rclpy.task import Future
+from rclpy.task import Future, Task
 from rclpy.utilities import timeout_sec_to_nsec
 
 #: Seconds between two polls of the QoS event handlers.
@@ -56,6 +57,11 @@ class LeanExecutor(Executor):
 
     def __init__(self, *, context: Any = None) -> None:
         super().__init__(context=context)
+        # Our own task queue and shutdown flag (rclpy's are private): create_task and
+        # shutdown, both public, are overridden to keep them.
+        self._pending: list[Task] = []
+        self._pending_lock = threading.Lock()
+        self._stopped = False
         self._composition: Optional[tuple] = None
         self._main: Optional[WaitSet] = None
         self._events: Optional[WaitSet] = None
@@ -97,11 +103,27 @@ class LeanExecutor(Executor):
             return None
         return result
 
+    def create_task(self, callback: Callable | Any, *args: Any, **kwargs: Any) -> Task:
+        """Queue a callback or coroutine to run during spinning; return its Task (a Future)."""
+        task = Task(callback, args, kwargs, executor=self)
+        with self._pending_lock:
+            self._pending.append(task)
+        self.wake()
+        return task
+
+    def shutdown(self, timeout_sec: Optional[float] = None) -> bool:
+        """Stop spinning (spin returns, spin_once does nothing) and release the executor."""
+        self._stopped = True
+        return super().shutdown(timeout_sec)
+
     def _run_tasks(self) -> None:
         """Resume the tasks not yet done (create_task, coroutine callbacks, waitables)."""
-        if not compat.has_pending_tasks(self):
+        if not self._pending:
             return
-        for task in compat.pending_tasks(self):
+        with self._pending_lock:
+            tasks = [task for task in self._pending if not task.done()]
+            self._pending = tasks
+        for task in tasks:
             if not task.executing() and not task.done():
                 task()
                 if task.exception() is not None:
@@ -110,7 +132,7 @@ class LeanExecutor(Executor):
     # -- spinning ---------------------------------------------------------------------
     def spin_once(self, timeout_sec: Optional[float] = None) -> None:
         """Wait once (at most until the next event poll) and run every ready callback."""
-        if compat.executor_is_shut_down(self):
+        if self._stopped:
             return
         self._run_tasks()
         main, events = self._wait_sets()
@@ -120,7 +142,7 @@ class LeanExecutor(Executor):
             timeout_ns = to_poll if timeout_ns < 0 else min(timeout_ns, to_poll)
         try:
             main.wait(timeout_ns)
-            if compat.executor_is_shut_down(self):
+            if self._stopped:
                 return
             if not self.context.ok():
                 raise ExternalShutdownException()

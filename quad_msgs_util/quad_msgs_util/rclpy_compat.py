@@ -3,7 +3,8 @@ Every use of rclpy that is not its public API, in one place (rclpy 7.1, ROS 2 Ja
 
 Our :class:`~quad_msgs_util.lean_executor.LeanExecutor` does what rclpy's executors do, so it
 needs what they use: the C wait set of ``rclpy.impl``, the entities' C handles, and a few
-underscore attributes of ``Executor``, ``Subscription``, ``Future`` and ``Waitable``. Nothing
+underscore attributes of ``Executor``, ``Subscription``, ``Future`` and ``Waitable`` (its task
+queue and shutdown flag it keeps itself, through the public create_task and shutdown). Nothing
 else in the project may touch them; they all go through the functions here, and
 tests/test_rclpy_compat.py checks each one against the installed rclpy, naming the attribute
 when it has gone or changed.
@@ -25,7 +26,7 @@ from __future__ import annotations
 
 import functools
 import importlib.metadata
-from typing import Any, Iterable, Optional, Sequence
+from typing import Any, Optional, Sequence
 
 from rclpy.exceptions import InvalidHandle
 from rclpy.executors import Executor
@@ -49,9 +50,6 @@ PRIVATE_ATTRIBUTES = (
     ('rclpy_implementation', 'RCLError', 'class', "rcl's error type"),
     ('Executor', '_guard', 'instance', 'wakes the wait when nodes or tasks change'),
     ('Executor', '_sigint_gc', 'instance', 'wakes the wait on SIGINT'),
-    ('Executor', '_tasks', 'instance', 'the queued tasks, (task, entity, node) each'),
-    ('Executor', '_tasks_lock', 'instance', 'guards _tasks'),
-    ('Executor', '_is_shutdown', 'instance', 'set by shutdown()'),
     ('Subscription', '_callback_type', 'instance', 'message only, or with MessageInfo'),
     ('Future', '_set_executor', 'class', 'the executor that runs done-callbacks'),
     ('Waitable', '_futures', 'instance', "the futures a waitable's execute completes"),
@@ -98,24 +96,6 @@ def executor_guard_conditions(executor: Executor) -> list[Any]:
     return [executor._guard, executor._sigint_gc]  # noqa: SLF001
 
 
-def executor_is_shut_down(executor: Executor) -> bool:
-    """Return True once ``executor.shutdown()`` was called."""
-    return executor._is_shutdown  # noqa: SLF001
-
-
-def has_pending_tasks(executor: Executor) -> bool:
-    """Return True when the executor holds tasks (done ones included, until pruned)."""
-    return bool(executor._tasks)  # noqa: SLF001
-
-
-def pending_tasks(executor: Executor) -> list[Task]:
-    """Drop the finished tasks from the executor's queue; return those still to run."""
-    with executor._tasks_lock:  # noqa: SLF001
-        entries = [entry for entry in executor._tasks if not entry[0].done()]  # noqa: SLF001
-        executor._tasks = entries  # noqa: SLF001
-    return [task for task, _entity, _node in entries]
-
-
 def bind_future(future: Future, executor: Executor) -> None:
     """Make ``executor`` the one that runs the future's done-callbacks (rclpy does this too)."""
     future._set_executor(executor)  # noqa: SLF001
@@ -134,11 +114,12 @@ def wants_message_info(subscription: Subscription) -> bool:
 # -- taking from entities (each holds the handle, as rclpy's executor does) -------------------
 def take_timer(timer: Any) -> bool:
     """Mark a ready timer as called; False when it is not ready or was destroyed."""
+    handle = timer.handle  # a property: read once (this is the executor's hot path)
     try:
-        with timer.handle:
-            if not timer.handle.is_timer_ready():
+        with handle:
+            if not handle.is_timer_ready():
                 return False
-            timer.handle.call_timer()
+            handle.call_timer()
             return True
     except InvalidHandle:
         return False
@@ -146,27 +127,30 @@ def take_timer(timer: Any) -> bool:
 
 def take_message(subscription: Subscription) -> Optional[tuple]:
     """Return (message, info) taken from a subscription, or None (nothing, or destroyed)."""
+    handle = subscription.handle
     try:
-        with subscription.handle:
-            return subscription.handle.take_message(subscription.msg_type, subscription.raw)
+        with handle:
+            return handle.take_message(subscription.msg_type, subscription.raw)
     except InvalidHandle:
         return None
 
 
 def take_request(service: Any) -> tuple[Any, Any]:
     """Return (request, header) taken from a service; header None when there was none."""
+    handle = service.handle
     try:
-        with service.handle:
-            return service.handle.service_take_request(service.srv_type.Request)
+        with handle:
+            return handle.service_take_request(service.srv_type.Request)
     except InvalidHandle:
         return None, None
 
 
 def take_response(client: Any) -> tuple[Any, Any]:
     """Return (header, response) taken from a client; header None when there was none."""
+    handle = client.handle
     try:
-        with client.handle:
-            return client.handle.take_response(client.srv_type.Response)
+        with handle:
+            return handle.take_response(client.srv_type.Response)
     except InvalidHandle:
         return None, None
 
@@ -205,13 +189,18 @@ class WaitSet:
             'guard_condition': {g.handle.pointer: g for g in self.guards},
         }
 
-    def ready(self, kind: str) -> Iterable[Any]:
+    def ready(self, kind: str) -> Sequence[Any]:
         """Return the entities of ``kind`` ('timer', 'subscription', ...) the last wait found."""
+        pointers = self.handle.get_ready_entities(kind)
+        if not pointers:  # most kinds, most waits: skip building a list
+            return ()
         table = self._by_kind[kind]
-        return [table[p] for p in self.handle.get_ready_entities(kind) if p in table]
+        return [table[p] for p in pointers if p in table]
 
-    def ready_waitables(self) -> list[Waitable]:
+    def ready_waitables(self) -> Sequence[Waitable]:
         """Return the waitables the last wait found ready."""
+        if not self.waitables:
+            return ()
         return [w for w in self.waitables if w.is_ready(self.handle)]
 
     def wait(self, timeout_ns: int) -> None:
