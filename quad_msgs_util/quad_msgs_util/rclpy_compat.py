@@ -32,7 +32,7 @@ from rclpy.exceptions import InvalidHandle
 from rclpy.executors import Executor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.subscription import Subscription
-from rclpy.task import Future, Task
+from rclpy.task import Future
 from rclpy.waitable import Waitable
 
 #: rclpy releases (the version in rclpy's own package.xml) the LeanExecutor was tested with.
