@@ -13,7 +13,6 @@ import functools
 import gc
 import math
 import os
-import re
 import signal
 import sys
 import time
@@ -90,38 +89,6 @@ class ThrottledWarnings:
         self._gate[kind] = (now, 0)
         more = f' ({suppressed} more since the last report)' if suppressed else ''
         self._node.get_logger().warning(text + more)
-
-
-_TYPE_ERROR = re.compile(r"Trying to set parameter '(?P<name>[^']*)' to '(?P<value>.*)' of "
-                         r"type '(?P<given>\w+)', expecting type '(?P<wanted>[^']*)'")
-_VALUE_ERROR = re.compile(r'Invalid parameter value \((?P<value>.*)\) for parameter\. '
-                          r'Reason: (?P<reason>.*): (?P<name>[^:]*)$')
-_RANGE = re.compile(r'out of range Min: (?P<low>\S+), Max: (?P<high>\S+), value')
-
-
-def parameter_error_line(error: Exception) -> str:
-    """
-    Return one line for an rclpy parameter exception raised while declaring a parameter.
-
-    ``-p k1:=-1.0`` gives ``parameter k1 = -1.0: out of range [1e-06, 100.0]``; ``-p k1:=1``
-    gives ``parameter k1 = 1: is INTEGER, must be DOUBLE (write 1.0)``.
-    """
-    text = ' '.join(str(error).split())
-    match = _TYPE_ERROR.search(text)
-    if match:
-        hint = ''
-        if match['given'] == 'INTEGER' and match['wanted'] == 'DOUBLE':
-            hint = f' (write {match["value"]}.0)'
-        return (f'parameter {match["name"]} = {match["value"]}: is {match["given"]}, must be '
-                f'{match["wanted"]}{hint}')
-    match = _VALUE_ERROR.search(text)
-    if match:
-        reason = match['reason']
-        bounds = _RANGE.search(reason)
-        if bounds:
-            reason = f'out of range [{bounds["low"]}, {bounds["high"]}]'
-        return f'parameter {match["name"]} = {match["value"]}: {reason}'
-    return f'parameter error: {text}'
 
 
 def run_node(factory: Callable[[], Node], args: Optional[Sequence[str]] = None,
