@@ -55,8 +55,12 @@ def controller(domain_id: int, **parameters: Any) -> Iterator[Any]:
     from rclpy.serialization import deserialize_message
     context = rclpy.context.Context()
     rclpy.init(context=context, domain_id=domain_id)
-    node = make_controller(context=context, parameter_overrides=[
-        Parameter(k, value=v) for k, v in parameters.items()])
+    try:
+        node = make_controller(context=context, parameter_overrides=[
+            Parameter(k, value=v) for k, v in parameters.items()])
+    except BaseException:
+        rclpy.try_shutdown(context=context)
+        raise
     node.published = []
     node.log = []
     for publisher in list(vars(node).values()):
@@ -330,6 +334,22 @@ def test_runtime_parameters_checked_then_applied(ros_domain_id: int, tmp_path: P
         assert node.controller._previous_law is None
         node._on_imu_raw(imu_bytes(now + 2 * 10**6))
         assert node.updates == 2
+        # the table laws' gains: declared, checked, applied after the check
+        assert not set_parameter(node, 'pid.roll_rate_p', -1.0).successful
+        assert set_parameter(node, 'pid.roll_rate_p', 0.08).successful
+        assert node.controller.law_parameters()['pid.roll_rate_p'] == 0.08
+
+
+@pytest.mark.integration
+def test_law_table_parameters_at_start_up(ros_domain_id: int) -> None:
+    """Overrides of pid.*/lqr.* reach the laws (the scenario runner passes them so)."""
+    with controller(ros_domain_id, **{'pid.roll_rate_p': 0.1, 'lqr.roll_r_torque': 50}) as node:
+        values = node.controller.law_parameters()
+        assert values['pid.roll_rate_p'] == 0.1 and values['lqr.roll_r_torque'] == 50.0
+        assert node.get_parameter('lqr.roll_r_torque').value == 50.0
+    with pytest.raises(ValueError, match=r'^parameter pid.roll_rate_p = -1.0: must be'):
+        with controller(ros_domain_id, **{'pid.roll_rate_p': -1.0}):
+            pass
 
 
 def test_reset_transients_ends_the_fade_and_forgets_v() -> None:

@@ -20,6 +20,8 @@ repeats it, throttled per kind.
   is checked against ``max_trajectory_points`` before anything else of it is read.
 * A trajectory stamped ahead of the states waits for its start: /diagnostics says so
   (``trajectory: scheduled``, its start and the status message), as does the log line.
+* The gains of the table laws (``pid.*``, ``lqr.*``, ``geometric.*``, quad_control.laws) are
+  declared from their tables too, checked with them and applied all or nothing.
 * Parameters: a bad value at start-up is one line on stderr and exit code 2 (no traceback);
   at run time it is refused with the reason and the old value kept (``vehicle_file`` is
   read-only; a refused ``fuzzy_file`` keeps the loaded system). Changes are checked in the
@@ -35,13 +37,14 @@ from typing import Any, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
-from quad_control.attitude_controller import AttitudeController
+from quad_control.attitude_controller import AttitudeController, parameter_specs
 from quad_control.controller_parameters import (check_value, CONTROLLER_PARAMETERS,
                                                 GUARD_PARAMETERS, ParameterSpec, SPECS)
 from quad_control.fuzzy import FuzzySystemError
 from quad_control.fuzzy_lyapunov import FuzzyLyapunovLaw
 from quad_control.input_guard import (cap, Decision, GuardSettings, InputGuard,
                                       trajectory_from_message)
+from quad_control.laws.parameters import ParameterSpec as LawSpec, validated
 from quad_control.lyapunov import check_gains
 from quad_control.reference import ReferenceGenerator
 from quad_msgs_util import topics
@@ -61,9 +64,24 @@ from trajectory_msgs.msg import JointTrajectory
 
 LOG_THROTTLE = 2.0  # s between two log lines about the same kind of bad input
 GAINS = ('k1', 'k2', 'k3')
+#: The gains of the table laws (pid.*, lqr.*, geometric.*: quad_control.laws), declared too.
+LAW_SPECS = {spec.name: spec for spec in parameter_specs()}
 _LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN}
 
 __all__ = ['ControllerNode', 'main', 'make_controller', 'trajectory_from_message']
+
+
+def law_descriptor(spec: LawSpec) -> ParameterDescriptor:
+    """ROS descriptor of a law's table parameter (its range, its unit in the description)."""
+    result = ParameterDescriptor(description=f'{spec.description} [{spec.unit}]'
+                                 if spec.unit else spec.description)
+    if spec.type is int:
+        result.integer_range = [IntegerRange(from_value=int(spec.minimum),
+                                             to_value=int(spec.maximum), step=1)]
+    else:
+        result.floating_point_range = [FloatingPointRange(from_value=float(spec.minimum),
+                                                          to_value=float(spec.maximum))]
+    return result
 
 
 def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
@@ -100,7 +118,8 @@ class ControllerNode(Node):
             self.controller = AttitudeController(
                 self.vehicle, law, gains, fuzzy_file=get('fuzzy_file').value or None,
                 blend_time=get('blend_time').value,
-                tilt_compensation=get('tilt_compensation').value)
+                tilt_compensation=get('tilt_compensation').value,
+                law_parameters={name: get(name).value for name in LAW_SPECS})
         except (FuzzySystemError, OSError) as error:
             raise ValueError(f'parameter fuzzy_file: {cap(str(error))}') from None
         self.frame_id = get('frame_id').value
@@ -154,16 +173,28 @@ class ControllerNode(Node):
         parameters (``use_sim_time``, the read-only ``start_type_description_service``) stay.
         """
         given = self.get_parameters_by_prefix('')
+        values = {}
         for name, parameter in given.items():
             if name in SPECS:
                 reason = check_value(SPECS[name], parameter.value)
                 if reason:
                     raise ValueError(reason)
+                values[name] = parameter.value
+            elif name in LAW_SPECS:
+                try:  # an integer for a float gain is taken as that float
+                    values[name] = LAW_SPECS[name].check(parameter.value)
+                except ValueError as error:
+                    raise ValueError(f'parameter {cap(str(error))}') from None
         for name in given:
             if name != 'use_sim_time' and not self.describe_parameter(name).read_only:
                 self.undeclare_parameter(name)
+        # The values checked above, not rclpy's copy of the overrides (ignore_override).
         for spec in CONTROLLER_PARAMETERS:
-            self.declare_parameter(spec.name, spec.default, descriptor(spec))
+            self.declare_parameter(spec.name, values.get(spec.name, spec.default),
+                                   descriptor(spec), ignore_override=True)
+        for spec in LAW_SPECS.values():
+            self.declare_parameter(spec.name, values.get(spec.name, spec.default),
+                                   law_descriptor(spec), ignore_override=True)
 
     def _check_parameters(self, parameters: list) -> SetParametersResult:
         """Check run-time changes (rclpy has checked type, range and read-only before)."""
@@ -174,8 +205,12 @@ class ControllerNode(Node):
             if reason:
                 return SetParametersResult(successful=False, reason=reason)
         gains = [updates.get(name, self.get_parameter(name).value) for name in GAINS]
+        law_updates = {name: value for name, value in updates.items() if name in LAW_SPECS}
         try:
             check_gains(gains)
+            if law_updates:
+                validated(tuple(LAW_SPECS.values()), self.controller.law_parameters(),
+                          law_updates)
         except ValueError as error:
             return SetParametersResult(successful=False, reason=cap(str(error)))
         if 'fuzzy_file' in updates:
@@ -212,6 +247,9 @@ class ControllerNode(Node):
                     self.controller.laws['fuzzy'] = law
         if any(parameter.name in GAINS for parameter in parameters):
             self.controller.set_gains([self.get_parameter(name).value for name in GAINS])
+        law_updates = {p.name: p.value for p in parameters if p.name in LAW_SPECS}
+        if law_updates:
+            self.controller.set_law_parameters(law_updates)
 
     # -- inputs -----------------------------------------------------------------------
     def _log(self, decision: Decision) -> bool:
