@@ -273,6 +273,10 @@ def test_startup_overrides_checked_before_declaring(ros_domain_id: int) -> None:
                                          r'DOUBLE \(write 500\.0\)$'):
         with plant(ros_domain_id, publish_rate=500):
             pass
+    with pytest.raises(ValueError, match=r"^parameter use_sim_time = 'yes': is STRING, must be "
+                                         r'BOOL$'):  # rclpy's own parameter: checked too
+        with plant(ros_domain_id, use_sim_time='yes'):
+            pass
     with plant(ros_domain_id, k1=0.3, command_timeout=0.2) as node:
         assert not node.has_parameter('k1')
         assert node.supervisor.settings.command_timeout == 0.2

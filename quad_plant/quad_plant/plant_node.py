@@ -46,7 +46,8 @@ from quad_msgs_util.node_runtime import run_node, stops_quietly, ThrottledWarnin
 from quad_msgs_util.raw_input import MalformedMessage, read_raw
 from quad_plant.attitude import rotation_matrix
 from quad_plant.disturbance import DisturbanceSchedule, TorquePulse
-from quad_plant.plant_parameters import check_value, ParameterSpec, PLANT_PARAMETERS, SPECS
+from quad_plant.plant_parameters import (CHECKED, check_value, ParameterSpec,
+                                         PLANT_PARAMETERS, SPECS)
 from quad_plant.simulation import Simulation
 from quad_plant.supervisor import (cap_text, CommandDecision, PlantSupervisor,
                                    SupervisorSettings)
@@ -170,8 +171,8 @@ class PlantNode(Node):
         """
         given = self.get_parameters_by_prefix('')
         for name, parameter in given.items():
-            if name in SPECS:
-                reason = check_value(SPECS[name], parameter.value)
+            if name in CHECKED:
+                reason = check_value(CHECKED[name], parameter.value)
                 if reason:
                     raise ValueError(reason)
         for name in given:

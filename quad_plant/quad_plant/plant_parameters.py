@@ -80,7 +80,14 @@ PLANT_PARAMETERS = (
     ParameterSpec('disturbance_torque', [0.0, 0.0, 0.0], 'torque pulse, body FLU [N m]',
                   read_only=True, length=3),
 )
+#: Parameters rclpy declares itself on every node; their overrides are checked all the same.
+RCLPY_PARAMETERS = (
+    ParameterSpec('use_sim_time', False, 'ROS time from /clock', read_only=False),
+    ParameterSpec('start_type_description_service', True, 'type description service',
+                  read_only=True),
+)
 SPECS = {spec.name: spec for spec in PLANT_PARAMETERS}
+CHECKED = {spec.name: spec for spec in PLANT_PARAMETERS + RCLPY_PARAMETERS}
 
 
 def _type_name(value: Any) -> str:
