@@ -68,9 +68,9 @@ PLANT_PARAMETERS = (
                   False, 0.001, 60.0),
     ParameterSpec('failsafe', 'hover', 'realtime, stale command: hover (hover voltage on all '
                   'motors, no torque) or off (all motors at voltage_min)', choices=FAILSAFES),
-    ParameterSpec('multiple_command_sources', 'warn', 'more than one node publishing '
-                  'motor_command (always ERROR in /diagnostics): warn (apply them all) or '
-                  'refuse (refuse every command until one source is left)',
+    ParameterSpec('multiple_command_sources', 'warn', 'more than one node sending '
+                  'motor_command (ERROR in /diagnostics): warn (apply them all) or refuse '
+                  '(refuse every command until one source is left)',
                   choices=SOURCE_POLICIES),
     ParameterSpec('frame_id', 'base_link', 'body frame (FLU)', read_only=True),
     ParameterSpec('world_frame_id', 'odom', 'world frame (ENU)', read_only=True),
