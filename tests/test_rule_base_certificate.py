@@ -106,3 +106,19 @@ def test_bad_inputs_are_one_line_errors(tmp_path, capsys):
     out = tmp_path / 'cert.json'
     assert main(['--cells', '20', '--json', str(out)]) == 0
     assert set(json.loads(out.read_text())['axes']) == {'roll', 'pitch', 'yaw'}
+
+
+def test_full_plant_evidence_is_set_beside_the_check(tmp_path, capsys):
+    """Measured dV/dt fractions per axis, in the text and the JSON; --scenario flies one."""
+    from quad_control.rule_base_certificate import full_plant_evidence
+    evidence = full_plant_evidence([(1.0, -1.0, 0.0), (2.0, 0.5, -3.0), (-1.0, -1.0, -1.0),
+                                    (0.0, 0.0, 0.0)], 'four')
+    assert evidence.positive_fraction == (0.5, 0.25, 0.0)
+    assert evidence.max_positive_rate == (2.0, 0.5, 0.0)
+    scenario = tmp_path / 'short.yaml'
+    scenario.write_text('controller: fuzzy\nduration: 0.2\ntrajectory: {preset: paper}\n')
+    out = tmp_path / 'cert.json'
+    assert main(['--cells', '20', '--scenario', str(scenario), '--json', str(out)]) == 0
+    assert 'full plant (short, 100 updates)' in capsys.readouterr().out
+    assert json.loads(out.read_text())['full_plant']['updates'] == 100
+    assert main(['--cells', '20', '--scenario', str(tmp_path / 'none.yaml')]) == 2

@@ -7,7 +7,9 @@ Examples::
     certify my_rules.yaml --vehicle heavy.yaml --json out/cert.json --figure out/sign.png
 
 Prints the text report (rule_base_certificate.format_text); ``--json`` writes the same as
-data, ``--figure`` the sign map of dV/dt over the (e, e_dot) plane. Exit 0 when dV/dt <= 0
+data, ``--figure`` the sign map of dV/dt over the (e, e_dot) plane; ``--scenario`` flies a
+scenario in-process with the fuzzy law and puts the controller's measured dV/dt on the full
+plant beside the partial-model check. Exit 0 when dV/dt <= 0
 holds at every evaluated point of every axis' universes at the vehicle's plant gain, 1 when
 it does not, 2 on a bad file or option (one line on stderr).
 """
@@ -20,7 +22,9 @@ import sys
 from typing import Optional, Sequence
 
 from quad_control.fuzzy import default_fuzzy_file, FuzzySystemError, load_fuzzy_controller_file
-from quad_control.rule_base_certificate import certify_controller, format_text, write_sign_map
+from quad_control.rule_base_certificate import (certify_controller, format_text,
+                                                full_plant_evidence, FullPlantEvidence,
+                                                write_sign_map)
 from quad_plant.vehicle import default_vehicle_file, load_vehicle, VehicleFileError
 
 
@@ -39,6 +43,9 @@ def parse_arguments(argv: Sequence[str]) -> argparse.Namespace:
                         help='band beyond the universes, fraction of their width (0.25)')
     parser.add_argument('--refinement', type=int, default=6,
                         help='sub-grid per sign-change cell, per side (default 6)')
+    parser.add_argument('--scenario', default=None,
+                        help='also fly this scenario in-process with the fuzzy law and this '
+                             'rule base, and report the measured dV/dt beside the check')
     parser.add_argument('--json', default=None, help='also write the report as JSON here')
     parser.add_argument('--figure', default=None, help='also write the sign map PNG here')
     args = parser.parse_args(argv)
@@ -49,6 +56,25 @@ def parse_arguments(argv: Sequence[str]) -> argparse.Namespace:
     if not 1 <= args.refinement <= 50:
         parser.error(f'--refinement {args.refinement}: must be in [1, 50]')
     return args
+
+
+def _fly(path: str, fuzzy_file: str) -> FullPlantEvidence:
+    """Run a scenario in-process with the fuzzy law; the controller's per-update dV/dt."""
+    from quad_control.attitude_controller import AttitudeController
+    from quad_control.closed_loop import run_closed_loop
+    from quad_control.scenario import load_scenario
+    from quad_plant.disturbance import DisturbanceSchedule
+    from quad_plant.simulation import Simulation
+    scenario = load_scenario(path)
+    simulation = Simulation(load_vehicle(scenario.vehicle_file), scenario.mode,
+                            scenario.physics_step, scenario.initial_attitude)
+    if scenario.disturbance is not None:
+        simulation.disturbances = DisturbanceSchedule([scenario.disturbance])
+    controller = AttitudeController(load_vehicle(scenario.controller_vehicle_file), 'fuzzy',
+                                    fuzzy_file=fuzzy_file)
+    log = run_closed_loop(simulation, controller, scenario.references(), scenario.duration,
+                          scenario.control_period)
+    return full_plant_evidence([o.lyapunov_rate for o in log.outputs], scenario.name)
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
@@ -63,12 +89,20 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return 2
     certificates = certify_controller(systems, vehicle, cells=args.cells, beyond=args.beyond,
                                       refinement=args.refinement)
-    print(format_text(certificates, fuzzy_file, vehicle.name))
+    evidence = None
+    if args.scenario:
+        try:
+            evidence = _fly(args.scenario, fuzzy_file)
+        except ValueError as error:  # ScenarioError, VehicleFileError, FuzzySystemError
+            sys.stderr.write(f'certify: {error}\n')
+            return 2
+    print(format_text(certificates, fuzzy_file, vehicle.name, evidence))
     try:
         if args.json:
             with open(args.json, 'w', encoding='utf-8') as stream:
                 json.dump({'fuzzy_file': fuzzy_file, 'vehicle': vehicle.name,
-                           'axes': {k: c.as_dict() for k, c in certificates.items()}},
+                           'axes': {k: c.as_dict() for k, c in certificates.items()},
+                           'full_plant': evidence.as_dict() if evidence else None},
                           stream, indent=2)
         if args.figure:
             write_sign_map(certificates, args.figure)

@@ -363,13 +363,43 @@ def certify_controller(systems: Mapping[str, RuleBase], vehicle: VehicleParamete
             if axis in systems}
 
 
+@dataclass(frozen=True)
+class FullPlantEvidence:
+    """The controller's dV/dt monitoring over a closed-loop run on the full plant, per axis."""
+
+    scenario: str
+    updates: int
+    positive_fraction: tuple[float, float, float]
+    max_positive_rate: tuple[float, float, float]
+
+    def as_dict(self) -> dict[str, Any]:
+        """Return the evidence as JSON-ready data."""
+        return {'scenario': self.scenario, 'updates': self.updates,
+                'positive_rate_fraction': dict(zip(AXES, self.positive_fraction)),
+                'max_positive_rate': dict(zip(AXES, self.max_positive_rate))}
+
+
+def full_plant_evidence(rates: Sequence[Sequence[float]], scenario: str = '') -> FullPlantEvidence:
+    """
+    Summarise per-update dV/dt (``ControlOutput.lyapunov_rate``) of a fuzzy-law run.
+
+    On the full plant (rigid body, gyroscopic terms, motor lag, mixer, sampling) the paper's
+    V is measured, not proven; this is what the report sets beside the partial-model check.
+    """
+    values = np.asarray(rates, dtype=float).reshape(-1, 3)
+    positive = values > 0.0
+    fraction = tuple(float(f) for f in positive.mean(axis=0)) if len(values) else (0.0,) * 3
+    largest = tuple(float(v) for v in np.where(positive, values, 0.0).max(axis=0, initial=0.0))
+    return FullPlantEvidence(scenario, len(values), fraction, largest)  # type: ignore[arg-type]
+
+
 def _number(value: float) -> str:
     return 'inf' if value == math.inf else '-inf' if value == -math.inf else f'{value:.4g}'
 
 
 def format_text(certificates: Mapping[str, AxisCertificate], fuzzy_file: str = '',
-                vehicle_name: str = '') -> str:
-    """Return the human-readable report."""
+                vehicle_name: str = '', evidence: Optional[FullPlantEvidence] = None) -> str:
+    """Return the human-readable report (with the full-plant evidence beside it, if given)."""
     lines = [f'Lyapunov check of {fuzzy_file or "a rule base"}'
              + (f' on vehicle {vehicle_name}' if vehicle_name else ''),
              "partial model e'' = c U, V = (e^2 + e_dot^2)/2, dV/dt = e_dot (e + c U)", '']
@@ -425,6 +455,11 @@ def format_text(certificates: Mapping[str, AxisCertificate], fuzzy_file: str = '
                          + (f'inside: c may be scaled by {_number(scale[0])} to '
                             f'{_number(scale[1])} (inertia by {_number(1 / scale[1])} to '
                             f'{_number(1 / scale[0])} times)' if scale else 'OUTSIDE'))
+        if evidence is not None and cert.axis in AXES:
+            index = AXES.index(cert.axis)
+            lines.append(f'  full plant ({evidence.scenario}, {evidence.updates} updates): '
+                         f'measured dV/dt > 0 at {100 * evidence.positive_fraction[index]:.1f} '
+                         f'% of the updates, max {evidence.max_positive_rate[index]:.3g}')
         lines.append('')
     lines.append('A grid is evidence, not proof; no exact per-cell bound is computed (the '
                  'centroid is not monotone in the clip levels).')
