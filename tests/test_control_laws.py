@@ -361,3 +361,29 @@ def test_docs_tables_are_the_parameter_tables():
     text = (Path(__file__).resolve().parents[1] / 'docs' / 'CONTROLLERS.md').read_text()
     for module in (pid, lqr, geometric):
         assert markdown_table(module.PARAMETERS) in text, module.__name__
+
+
+def test_geometric_from_random_attitudes_at_rest_never_increases_psi():
+    """Six seeded attitudes (up to 176 deg of error), full plant: Psi monotone, level in 4 s."""
+    rng = np.random.default_rng(3)
+    for _ in range(6):
+        angles = rng.uniform(-math.pi, math.pi, 3)
+        angles[1] /= 2.0
+        simulation = Simulation(VEHICLE, 'attitude', initial_attitude=tuple(angles))
+        log = run_closed_loop(simulation, AttitudeController(VEHICLE, 'geometric'),
+                              ReferenceGenerator((0.0, 0.0, 0.0)), 4.0, 0.002)
+        psi = np.array([o.lyapunov[0] for o in log.outputs])
+        assert np.diff(psi).max() <= 1e-12, np.degrees(angles)
+        assert psi[-1] < 1.0 - math.cos(math.radians(2.0))
+
+
+def test_geometric_rotation_from_euler_angles_when_no_quaternion():
+    """A state without its quaternion gives the same torque (away from pitch 90 degrees)."""
+    law = GeometricLaw(VEHICLE)
+    reference = AttitudeReference(0.2, -0.1, 1.0, 0.1, 0.2, -0.3)
+    with_quaternion = state_of(0.0, (0.4, -0.6, 2.5), (0.3, -0.2, 0.5))
+    without = AttitudeState(0.0, *with_quaternion.angles, *with_quaternion.rates)
+    assert np.allclose(law.torques(without, reference), law.torques(with_quaternion, reference),
+                       rtol=1e-12, atol=1e-15)
+    assert law.lyapunov(without, reference)[0] == pytest.approx(
+        law.lyapunov(with_quaternion, reference)[0], rel=1e-12)
