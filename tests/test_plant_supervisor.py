@@ -175,9 +175,11 @@ def test_queued_commands_after_sigstop_do_not_release_the_failsafe() -> None:
     for index in range(10):  # answers to states 0.49 .. 0.47 s old
         age = 0.49 - 0.002 * index
         assert command(s, 100.5 + 0.0001 * index, age=age, volts=9.0) == 'stale'
+    assert command(s, 100.501, age=0.48, volts=1e9) == 'stale'
     assert s.failsafe_active, 'old commands released the failsafe'
     assert s.realtime_voltages(100.51) == [HOVER] * 4
-    assert s.stale_commands == 10 and s.commands_received == 11
+    assert s.stale_commands == 11 and s.commands_received == 12
+    assert s.clamped_commands == 0, 'an ignored command counted as clamped'
     assert 'older than the plant clock' in s.last_error
     assert command(s, 100.52, age=0.002, volts=6.5) == 'applied'  # a fresh answer
     assert not s.failsafe_active and s.realtime_voltages(100.53) == [6.5] * 4

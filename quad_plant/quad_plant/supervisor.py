@@ -253,12 +253,12 @@ class PlantSupervisor:
 
         ``clock_ns`` is the plant's current stamp time (ROS time in realtime, simulated time
         in lockstep); ``sim_time`` only goes into log lines. An applied realtime command
-        replaces the held voltages; a lockstep
-        answer to the awaited state returns ``step``: advance one control period with its
-        voltages, then publish the next state (:meth:`state_published`).
+        replaces the held voltages; a lockstep answer to the awaited state returns ``step``:
+        advance one control period with its voltages, then publish the next state
+        (:meth:`state_published`). Only applied commands are clamped (and counted so).
         """
         try:
-            voltages = self._clamp(command_voltages(names, efforts, self.rotors))
+            voltages = command_voltages(names, efforts, self.rotors)
         except CommandError as error:
             return self._reject(error)
         self.commands_received += 1
@@ -270,6 +270,7 @@ class PlantSupervisor:
         if not self._answers_current_state(clock_ns, stamp_ns):
             self.stale_commands += 1
             return CommandDecision('stale')
+        voltages = self._clamp(voltages)
         self.voltages = voltages
         self.last_command_time = now
         if self.stalled:
