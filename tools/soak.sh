@@ -13,7 +13,8 @@
 #        SOAK_DURATION=7200 SOAK_ROUNDS=50 tools/soak.sh
 # Environment (defaults): SOAK_DURATION=1800 SOAK_VEHICLES=8 SOAK_RATE=50.0 SOAK_ROUNDS=10
 #   SOAK_EXAMPLES=2000 SOAK_LOG=out/soak/<date>. ROS_DOMAIN_ID etc. come from the tests'
-#   fixtures (each test its own domain, LOCALHOST discovery).
+#   fixtures (each test its own domain, LOCALHOST discovery, the Fast DDS profile that keeps
+#   the transports on loopback and shared memory; the network cut opts out of it itself).
 # Output: one log per run in SOAK_LOG, a summary at the end; exit code 0 only if every run passed.
 set -uo pipefail
 

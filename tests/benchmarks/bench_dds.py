@@ -58,7 +58,8 @@ RESULT = 'BENCH RESULT '
 PROGRESS = re.compile(r'^sim time ([0-9.]+) s of ')
 _NUM = r'([-+0-9.eEna]+)'
 STOPPED = re.compile(
-    r'plant stopped at t=([0-9.]+) s: (\d+) commands, (\d+) bad, (\d+) stale, (\d+) lockstep '
+    r'plant stopped at t=([0-9.]+) s: (\d+) commands, (\d+) bad, (\d+) stale, '
+    r'(?:\d+ refused, )?(\d+) lockstep '
     rf'timeouts, (\d+) failsafe entries; latency p50 {_NUM} ms p99 {_NUM} ms max {_NUM} ms')
 
 
