@@ -1,0 +1,82 @@
+"""
+References for N vehicles: a held setpoint per vehicle, optionally a sampled trajectory.
+
+The trajectories share their sample times (one clock for every vehicle) and have their own
+positions and rates per vehicle; sampling is :meth:`SampledTrajectory.sample` (linear or
+cubic Hermite) with the interval and basis computed once as Python floats and applied to
+every vehicle with the same operations, so each vehicle gets bit for bit the reference a
+scalar :class:`~quad_control.reference.ReferenceGenerator` with the same setpoint and a
+trajectory started at t = 0 gives (the only kind a scenario file builds).
+"""
+
+from __future__ import annotations
+
+import bisect
+from typing import Optional, Sequence
+
+import numpy as np
+
+from quad_control.reference import AXES, SampledTrajectory
+
+
+class BatchedReference:
+    """Setpoints (3, N) and an optional common-time trajectory started at t = 0."""
+
+    def __init__(self, setpoints: np.ndarray,
+                 trajectories: Optional[Sequence[SampledTrajectory]] = None) -> None:
+        points = np.array(setpoints, dtype=np.float64)
+        if points.ndim != 2 or points.shape[0] != 3 or not np.isfinite(points).all():
+            raise ValueError(f'setpoints: shape {points.shape}: must be (3, N) finite numbers')
+        self.setpoints = points
+        self.count = points.shape[1]
+        self._times: Optional[list[float]] = None
+        if trajectories is None:
+            return
+        if len(trajectories) != self.count:
+            raise ValueError(f'trajectories: {len(trajectories)} for {self.count} vehicles: '
+                             'must be one per vehicle')
+        first = trajectories[0]
+        for k, traj in enumerate(trajectories):
+            if traj.times != first.times or traj.axes != first.axes:
+                raise ValueError(f'trajectories[{k}]: must have the sample times and axes of '
+                                 'trajectories[0] (one clock for the batch)')
+            if (traj.velocities is None) != (first.velocities is None):
+                raise ValueError(f'trajectories[{k}]: all or none must carry rates')
+        self._times = list(first.times)
+        self._rows = [AXES.index(a) for a in first.axes]
+        # (K, axes, N)
+        self._positions = np.stack([np.array(t.positions) for t in trajectories], axis=-1)
+        self._velocities = (None if first.velocities is None else
+                            np.stack([np.array(t.velocities) for t in trajectories], axis=-1))
+        self._last = self._positions[-1]
+
+    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Angles (3, N) and angle rates (3, N) at ``t`` (ReferenceGenerator.sample)."""
+        angles = self.setpoints.copy()
+        rates = np.zeros((3, self.count))
+        times = self._times
+        if times is None:
+            return angles, rates
+        rows = self._rows
+        if t <= times[0]:
+            angles[rows] = self._positions[0]
+            return angles, rates
+        if t >= times[-1]:
+            angles[rows] = self._last
+            return angles, rates
+        i = bisect.bisect_right(times, t) - 1
+        t0, t1 = times[i], times[i + 1]
+        h = t1 - t0
+        s = (t - t0) / h
+        p0, p1 = self._positions[i], self._positions[i + 1]
+        if self._velocities is None:
+            angles[rows] = p0 + s * (p1 - p0)
+            rates[rows] = (p1 - p0) / h
+            return angles, rates
+        v0, v1 = self._velocities[i], self._velocities[i + 1]
+        s2, s3 = s * s, s * s * s
+        h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2
+        d00, d10, d01, d11 = 6 * s2 - 6 * s, 3 * s2 - 4 * s + 1, -6 * s2 + 6 * s, 3 * s2 - 2 * s
+        angles[rows] = h00 * p0 + h10 * h * v0 + h01 * p1 + h11 * h * v1
+        rates[rows] = (d00 * p0 + d10 * h * v0 + d01 * p1 + d11 * h * v1) / h
+        return angles, rates

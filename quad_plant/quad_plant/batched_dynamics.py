@@ -1,0 +1,393 @@
+"""
+The plant for N vehicles at once: one numpy array axis over vehicles (issue #15).
+
+Same model as :class:`quad_plant.simulation.Simulation` with its default quaternion
+attitude (``dynamics.LAYOUTS['quaternion']``), the motor of seed Eq. (2) and the hover b, d
+of the vehicle's thrust model, written with the same floating-point operations in the same
+order, element-wise only (no matmul or einsum, whose rounding may depend on the batch size).
+So a batched vehicle and a scalar ``Simulation`` with the same parameters compute the same
+IEEE operations; the plant part has no transcendental function (only +, -, *, /, sqrt), so
+it is bit-identical to the scalar plant for the same voltages (tests/test_batched_core.py).
+
+State layout: ``state[row, vehicle]``, rows as ``LAYOUTS['quaternion']`` (qx, qy, qz, qw,
+p, q, r, w1..w4 and, in free flight, x, y, z, vx, vy, vz). Each vehicle has its own
+parameters (inertia, arm, rotor inertia, motor constants, b, d, mass), initial attitude and
+rates, and torque pulses; time is common (whole physics steps).
+
+Not covered: free flight with ``thrust_model: bemt`` (b and d refreshed from the inflow every
+step) is refused with a one-line error; the Euler attitude model is not batched.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Optional, Sequence
+
+import numpy as np
+
+from quad_plant.attitude import quaternion_from_euler
+from quad_plant.disturbance import TorquePulse
+from quad_plant.dynamics import LAYOUTS
+from quad_plant.simulation import MODES
+from quad_plant.vehicle import VehicleParameters
+
+LAYOUT = LAYOUTS['quaternion']
+
+
+class BatchedVehicles:
+    """Per-vehicle constants as (N,) arrays, each computed as the scalar core computes it."""
+
+    def __init__(self, vehicles: Sequence[VehicleParameters]) -> None:
+        if not vehicles:
+            raise ValueError('vehicles: must be at least one vehicle')
+        self.vehicles = tuple(vehicles)
+        self.count = len(self.vehicles)
+
+        def column(values: Sequence[float]) -> np.ndarray:
+            return np.array([float(v) for v in values], dtype=np.float64)
+
+        vs = self.vehicles
+        self.ixx = column([v.inertia_xx for v in vs])
+        self.iyy = column([v.inertia_yy for v in vs])
+        self.izz = column([v.inertia_zz for v in vs])
+        # Differences as dynamics.make_body_rates writes them inline: (iyy - izz) etc.
+        self.iyy_izz = column([v.inertia_yy - v.inertia_zz for v in vs])
+        self.izz_ixx = column([v.inertia_zz - v.inertia_xx for v in vs])
+        self.ixx_iyy = column([v.inertia_xx - v.inertia_yy for v in vs])
+        self.arm = column([v.arm_length for v in vs])
+        self.jr = column([v.rotor_inertia for v in vs])
+        self.mass = column([v.mass for v in vs])
+        self.gravity = column([v.gravity for v in vs])
+        self.b = column([v.thrust_coefficient for v in vs])
+        self.d = column([v.drag_coefficient for v in vs])
+        # arm * b is the first product of tau_x = arm * b * (s4 - s2): same rounding.
+        self.arm_b = column([v.arm_length * v.thrust_coefficient for v in vs])
+        motors = [v.motor for v in vs]
+        self.electrical_gain = column([m.torque_constant / m.resistance for m in motors])
+        self.back_emf = column([m.back_emf_constant * m.gear_ratio for m in motors])
+        load_gain = [1.0 / (m.gearbox_efficiency * m.gear_ratio) for m in motors]
+        # dl = d * load_gain, computed once per derivative call by the scalar core.
+        self.drag_load = column([v.drag_coefficient * g for v, g in zip(vs, load_gain)])
+        self.inverse_inertia = column([1.0 / (m.gear_ratio * m.reflected_inertia)
+                                       for m in motors])
+        self.voltage_min = column([m.voltage_min for m in motors])
+        self.voltage_max = column([m.voltage_max for m in motors])
+        self.hover_speed = column([v.hover_rotor_speed for v in vs])
+        self.hover_voltage = column([v.motor.steady_voltage(v.hover_rotor_speed,
+                                                            v.drag_coefficient) for v in vs])
+
+
+def pulses_to_arrays(disturbances: Sequence[Sequence[TorquePulse]], count: int
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(start, end, torque) arrays (P, N), (P, N), (P, 3, N) of per-vehicle pulse lists."""
+    if len(disturbances) != count:
+        raise ValueError(f'disturbances: {len(disturbances)} pulse lists for {count} '
+                         'vehicles: must be one list per vehicle')
+    width = max((len(p) for p in disturbances), default=0)
+    start = np.full((width, count), np.inf)
+    end = np.full((width, count), np.inf)
+    torque = np.zeros((width, 3, count))
+    for n, pulses in enumerate(disturbances):
+        for k, pulse in enumerate(pulses):
+            if not isinstance(pulse, TorquePulse):
+                raise ValueError(f'disturbances[{n}][{k}]: must be a TorquePulse')
+            start[k, n] = pulse.start
+            end[k, n] = pulse.start + pulse.duration
+            torque[k, :, n] = pulse.torque
+    return start, end, torque
+
+
+def euler_from_quaternions(quaternion: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Roll, pitch, yaw (N,) of quaternions (4, N) (x, y, z, w), as attitude.euler_from_quaternion."""
+    x, y, z, w = quaternion
+    norm = np.sqrt(x * x + y * y + z * z + w * w)
+    x, y, z, w = x / norm, y / norm, z / norm, w / norm
+    roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    sin_pitch = 2.0 * (w * y - z * x)
+    pitch = np.arcsin(np.minimum(np.maximum(sin_pitch, -1.0), 1.0))
+    yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
+class BatchedSimulation:
+    """N quadrotor plants advanced together by fixed RK4 steps, zero-order hold on voltages."""
+
+    def __init__(self, vehicles: Sequence[VehicleParameters], mode: str = 'attitude',
+                 physics_step: float = 1e-3,
+                 initial_attitudes: Optional[Sequence[Sequence[float]]] = None,
+                 initial_rates: Optional[Sequence[Sequence[float]]] = None,
+                 initial_positions: Optional[Sequence[Sequence[float]]] = None,
+                 disturbances: Optional[Sequence[Sequence[TorquePulse]]] = None) -> None:
+        if mode not in MODES:
+            raise ValueError(f'mode = {mode!r}: must be one of {", ".join(MODES)}')
+        if not (math.isfinite(physics_step) and 0.0 < physics_step <= 0.01):
+            raise ValueError(f'physics_step = {physics_step}: must be in (0, 0.01] s')
+        self.params = params = BatchedVehicles(vehicles)
+        n = params.count
+        self.count = n
+        self.mode = mode
+        self.free_flight = mode == 'free_flight'
+        if self.free_flight:
+            bemt = [k for k, v in enumerate(params.vehicles) if v.thrust_model == 'bemt']
+            if bemt:
+                raise ValueError(f'vehicle {bemt[0]}: thrust_model bemt in free flight is not '
+                                 'batched (b, d follow the inflow); allowed: attitude mode, '
+                                 'or free flight with thrust_model tabulated')
+        self.physics_step = physics_step
+        rows = LAYOUT.size(self.free_flight)
+        state = np.zeros((rows, n))
+        for name, values in (('initial_attitudes', initial_attitudes),
+                             ('initial_rates', initial_rates),
+                             ('initial_positions', initial_positions)):
+            if values is not None and (len(values) != n or any(
+                    len(v) != 3 or not all(math.isfinite(float(x)) for x in v)
+                    for v in values)):
+                raise ValueError(f'{name}: must be {n} rows of 3 finite numbers')
+        for k in range(n):
+            attitude = initial_attitudes[k] if initial_attitudes is not None else (0.0,) * 3
+            state[0:4, k] = quaternion_from_euler(*(float(a) for a in attitude))
+            if initial_rates is not None:
+                state[4:7, k] = [float(v) for v in initial_rates[k]]
+            if self.free_flight and initial_positions is not None:
+                state[11:14, k] = [float(v) for v in initial_positions[k]]
+        state[7:11] = params.hover_speed
+        self.state = state
+        self.voltages = np.tile(params.hover_voltage, (4, 1))
+        self.steps = 0
+        start, end, torque = pulses_to_arrays(disturbances or [()] * n, n)
+        self._pulse_start, self._pulse_end, self._pulse_torque = start, end, torque
+        self.disturbance = np.zeros((3, n))
+        self._pulses = start.shape[0] > 0
+        self._k = [np.empty((rows, n)) for _ in range(4)]
+        self._probe = np.empty((rows, n))
+        self._t1, self._t2, self._t3, self._jo = (np.empty(n) for _ in range(4))
+        self._s, self._m4 = np.empty((4, n)), np.empty((4, n))
+
+    @property
+    def time(self) -> float:
+        """Simulated time [s], whole physics steps (as Simulation.time)."""
+        return self.steps * self.physics_step
+
+    @property
+    def time_ns(self) -> int:
+        """Simulated time in integer nanoseconds (as Simulation.time_ns)."""
+        return round(self.steps * self.physics_step * 1e9)
+
+    def steps_for(self, duration: float) -> int:
+        """Physics steps in ``duration``; it must be a whole positive multiple."""
+        count = round(duration / self.physics_step)
+        if count < 1 or abs(count * self.physics_step - duration) > 1e-9 * max(1.0, duration):
+            raise ValueError(f'duration = {duration}: must be a positive multiple of the '
+                             f'physics step {self.physics_step}')
+        return count
+
+    @property
+    def quaternions(self) -> np.ndarray:
+        """Attitude quaternions (4, N), x, y, z, w (a view of the state)."""
+        return self.state[0:4]
+
+    @property
+    def rates(self) -> np.ndarray:
+        """Body rates (3, N) [rad/s] (a view of the state)."""
+        return self.state[4:7]
+
+    @property
+    def rotor_speeds(self) -> np.ndarray:
+        """Propeller speeds (4, N) [rad/s] (a view of the state)."""
+        return self.state[7:11]
+
+    def euler_angles(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Roll, pitch, yaw (N,) each, as Simulation.euler_angles (quaternion model)."""
+        return euler_from_quaternions(self.state[0:4])
+
+    def _derivative(self, x: np.ndarray, u: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """
+        dynamics._make_quaternion_derivative for every vehicle, same operation order.
+
+        Written with ``out=`` buffers (no temporaries): each line names the scalar
+        expression it evaluates. Adding a zero disturbance is skipped (x + 0.0 == x for
+        every value these sums take: none of them can be -0.0).
+        """
+        c = self.params
+        mul, add, sub = np.multiply, np.add, np.subtract
+        t1, t2, t3 = self._t1, self._t2, self._t3
+        qx, qy, qz, qw, p, q, r = x[0], x[1], x[2], x[3], x[4], x[5], x[6]
+        # 0.5 * (qw * p + qy * r - qz * q), and the three others
+        for row, (a, b, e, f, g, h, sign) in enumerate((
+                (qw, p, qy, r, qz, q, 0.5), (qw, q, qz, p, qx, r, 0.5),
+                (qw, r, qx, q, qy, p, 0.5))):
+            o = out[row]
+            mul(a, b, out=o)
+            mul(e, f, out=t1)
+            o += t1
+            mul(g, h, out=t1)
+            o -= t1
+            o *= sign
+        o = out[3]  # -0.5 * (qx * p + qy * q + qz * r)
+        mul(qx, p, out=o)
+        mul(qy, q, out=t1)
+        o += t1
+        mul(qz, r, out=t1)
+        o += t1
+        o *= -0.5
+        w = x[7:11]
+        s = self._s
+        mul(w, w, out=s)
+        dw = out[7:11]
+        m4 = self._m4
+        # (electrical_gain * (u - back_emf * w) - dl * s) * inverse_inertia
+        mul(c.back_emf, w, out=dw)
+        sub(u, dw, out=dw)
+        dw *= c.electrical_gain
+        mul(c.drag_load, s, out=m4)
+        dw -= m4
+        dw *= c.inverse_inertia
+        w1, w2, w3, w4 = w[0], w[1], w[2], w[3]
+        s1, s2, s3, s4 = s[0], s[1], s[2], s[3]
+        jo = self._jo  # jr * (w2 + w4 - w1 - w3)
+        add(w2, w4, out=jo)
+        jo -= w1
+        jo -= w3
+        jo *= c.jr
+        pulses = self._pulses
+        dist = self.disturbance
+        # out[4] = ((iyy - izz) * q * r + jr * omega * q + arm * b * (s4 - s2) + dist) / ixx
+        o = out[4]
+        mul(c.iyy_izz, q, out=o)
+        o *= r
+        mul(jo, q, out=t1)
+        o += t1
+        sub(s4, s2, out=t1)
+        t1 *= c.arm_b
+        if pulses:
+            t1 += dist[0]
+        o += t1
+        o /= c.ixx
+        # out[5] = ((izz - ixx) * p * r - jr * omega * p + arm * b * (s3 - s1) + dist) / iyy
+        o = out[5]
+        mul(c.izz_ixx, p, out=o)
+        o *= r
+        mul(jo, p, out=t1)
+        o -= t1
+        sub(s3, s1, out=t1)
+        t1 *= c.arm_b
+        if pulses:
+            t1 += dist[1]
+        o += t1
+        o /= c.iyy
+        # tau_z = d * (s2 + s4 - s1 - s3) - jr * (dw1 - dw2 + dw3 - dw4) + dist
+        add(s2, s4, out=t1)
+        t1 -= s1
+        t1 -= s3
+        t1 *= c.d
+        sub(dw[0], dw[1], out=t2)
+        t2 += dw[2]
+        t2 -= dw[3]
+        t2 *= c.jr
+        t1 -= t2
+        if pulses:
+            t1 += dist[2]
+        # out[6] = ((ixx - iyy) * p * q + tau_z) / izz
+        o = out[6]
+        mul(c.ixx_iyy, p, out=o)
+        o *= q
+        o += t1
+        o /= c.izz
+        if self.free_flight:
+            # b * (w1*w1 + w2*w2 + w3*w3 + w4*w4) / mass
+            add(s1, s2, out=t3)
+            t3 += s3
+            t3 += s4
+            t3 *= c.b
+            t3 /= c.mass
+            out[11:14] = x[14:17]
+            o = out[14]  # 2.0 * (qx * qz + qw * qy) * specific_thrust
+            mul(qx, qz, out=o)
+            mul(qw, qy, out=t1)
+            o += t1
+            o *= 2.0
+            o *= t3
+            o = out[15]  # 2.0 * (qy * qz - qw * qx) * specific_thrust
+            mul(qy, qz, out=o)
+            mul(qw, qx, out=t1)
+            o -= t1
+            o *= 2.0
+            o *= t3
+            o = out[16]  # (1.0 - 2.0 * (qx * qx + qy * qy)) * specific_thrust - gravity
+            mul(qx, qx, out=o)
+            mul(qy, qy, out=t1)
+            o += t1
+            o *= 2.0
+            sub(1.0, o, out=o)
+            o *= t3
+            o -= c.gravity
+        return out
+
+    def advance(self, voltages: np.ndarray, duration: float) -> None:
+        """Hold ``voltages`` (4, N) [V] for ``duration`` seconds."""
+        self.advance_steps(voltages, self.steps_for(duration))
+
+    def advance_steps(self, voltages: np.ndarray, count: int) -> None:
+        """Hold ``voltages`` (4, N) for ``count`` physics steps (as Simulation.advance_steps)."""
+        volts = np.asarray(voltages, dtype=np.float64)
+        if volts.shape != (4, self.count) or not np.isfinite(volts).all():
+            raise ValueError(f'voltages: shape {volts.shape}: must be (4, {self.count}) '
+                             'finite numbers')
+        c = self.params
+        held = np.minimum(np.maximum(volts, c.voltage_min), c.voltage_max)
+        self.voltages = held
+        dt = self.physics_step
+        half = 0.5 * dt
+        sixth = dt / 6.0
+        k1, k2, k3, k4 = self._k
+        probe = self._probe
+        derivative = self._derivative
+        pulses = self._pulse_start.shape[0] > 0
+        for _ in range(count):
+            if pulses:
+                self._update_disturbance(self.time)
+            x = self.state
+            derivative(x, held, k1)
+            np.multiply(k1, half, out=probe)
+            probe += x
+            derivative(probe, held, k2)
+            np.multiply(k2, half, out=probe)
+            probe += x
+            derivative(probe, held, k3)
+            np.multiply(k3, dt, out=probe)
+            probe += x
+            derivative(probe, held, k4)
+            # x + sixth * (a + 2.0 * (b + c) + e), in that order.
+            k2 += k3
+            k2 *= 2.0
+            k2 += k1
+            k2 += k4
+            k2 *= sixth
+            state = x + k2
+            rotors = state[7:11]
+            rotors[rotors < 0.0] = 0.0
+            qx, qy, qz, qw = state[0], state[1], state[2], state[3]
+            norm = np.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+            state[0:4] /= norm
+            self.state = state
+            self.steps += 1
+
+    def _update_disturbance(self, time: float) -> None:
+        """Sum of the pulses active at ``time``, in list order (DisturbanceSchedule)."""
+        active = (self._pulse_start <= time) & (time < self._pulse_end)
+        total = np.zeros((3, self.count))
+        for k in range(active.shape[0]):
+            total += np.where(active[k], self._pulse_torque[k], 0.0)
+        self.disturbance = total
+
+    def specific_force(self) -> np.ndarray:
+        """Accelerometer reading (3, N), as Simulation.snapshot().specific_force."""
+        c = self.params
+        qx, qy, qz, qw = self.state[0:4]
+        if self.free_flight:
+            w = self.state[7:11]
+            thrust = c.b * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2] + w[3] * w[3])
+            return np.stack([np.zeros(self.count), np.zeros(self.count), thrust / c.mass])
+        row = (2.0 * (qx * qz - qw * qy), 2.0 * (qy * qz + qw * qx),
+               1.0 - 2.0 * (qx * qx + qy * qy))
+        return np.stack([row[0] * c.gravity, row[1] * c.gravity, row[2] * c.gravity])
