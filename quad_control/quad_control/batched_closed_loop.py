@@ -88,7 +88,7 @@ class BatchedClosedLoop:
                 'reference_rates': reference_rates, 'torque': torque, 'mixed': mixed}
 
     def run(self, duration: float, record: Sequence[str] = ()) -> BatchedLog:
-        """Run ``duration`` seconds (round(duration / control period) updates), as run_closed_loop."""
+        """Run ``duration`` seconds: round(duration / control period) updates (run_closed_loop)."""
         unknown = [r for r in record if r not in RECORDS]
         if unknown:
             raise ValueError(f'record: {unknown[0]!r}: allowed: {", ".join(RECORDS)}')
@@ -164,13 +164,7 @@ def closed_loop_from_scenarios(scenarios: Sequence[Any],
                                             else [] for s in scenarios])
     setpoints = np.array([s.setpoint if s.setpoint is not None else (0.0, 0.0, 0.0)
                           for s in scenarios], dtype=np.float64).T
-    trajectories = [s.build_trajectory() for s in scenarios]
-    if all(t is None for t in trajectories):
-        reference = BatchedReference(setpoints)
-    elif any(t is None for t in trajectories):
-        raise ValueError('scenarios: all or none must have a trajectory in one batch')
-    else:
-        reference = BatchedReference(setpoints, trajectories)
+    reference = BatchedReference(setpoints, [s.build_trajectory() for s in scenarios])
     if first.controller == 'lyapunov':
         law: BatchedLaw = BatchedLyapunovLaw(controllers, [s.gains for s in scenarios])
     else:

@@ -28,7 +28,7 @@ FuzzyScales = Mapping[str, Mapping[str, float]]
 
 
 def _checked(scales: Optional[FuzzyScales], where: str) -> dict[str, dict[str, float]]:
-    out = {axis: {key: 1.0 for key in SCALE_KEYS} for axis in AXES}
+    out = {axis: dict.fromkeys(SCALE_KEYS, 1.0) for axis in AXES}
     for axis, values in (scales or {}).items():
         if axis not in out:
             raise ValueError(f'{where}: {axis!r}: allowed axes: {", ".join(AXES)}')
@@ -41,7 +41,7 @@ def _checked(scales: Optional[FuzzyScales], where: str) -> dict[str, dict[str, f
 
 def scaled_controller_systems(systems: Mapping[str, FuzzySystem],
                               scales: Optional[FuzzyScales]) -> dict[str, FuzzySystem]:
-    """The roll/pitch/yaw systems with one vehicle's scales applied (scalar reference)."""
+    """Return the roll/pitch/yaw systems with one vehicle's scales applied (scalar reference)."""
     checked = _checked(scales, 'fuzzy_scales')
     return {axis: scaled_fuzzy_system(systems[axis], [checked[axis]['e'],
                                                       checked[axis]['e_dot']],
@@ -74,7 +74,7 @@ class BatchedFuzzyLyapunovLaw:
 
     def errors(self, angles: Sequence[np.ndarray], rates: np.ndarray, reference: np.ndarray,
                reference_rates: np.ndarray) -> tuple[tuple[np.ndarray, ...], tuple]:
-        """(e, e_dot) per axis, (N,) each (FuzzyLyapunovLaw.errors)."""
+        """Return (e, e_dot) per axis, (N,) each (FuzzyLyapunovLaw.errors)."""
         roll, pitch, yaw = angles
         e = (roll - reference[0], pitch - reference[1], wrap_angles(yaw - reference[2]))
         e_dot = (rates[0] - reference_rates[0], rates[1] - reference_rates[1],
@@ -83,14 +83,14 @@ class BatchedFuzzyLyapunovLaw:
 
     def inputs(self, angles: Sequence[np.ndarray], rates: np.ndarray, reference: np.ndarray,
                reference_rates: np.ndarray) -> np.ndarray:
-        """The paper's U1 [N], U2 [N], U3 [N m], (3, N)."""
+        """Return the paper's U1 [N], U2 [N], U3 [N m], (3, N)."""
         e, e_dot = self.errors(angles, rates, reference, reference_rates)
         return np.stack([self.systems[axis].evaluate(e[k], e_dot[k])
                          for k, axis in enumerate(AXES)])
 
     def torques(self, angles: Sequence[np.ndarray], rates: np.ndarray, reference: np.ndarray,
                 reference_rates: np.ndarray) -> np.ndarray:
-        """tau (3, N) [N m]: (l U1, l U2, -U3)."""
+        """Return tau = (l U1, l U2, -U3) [N m], shape (3, N)."""
         u = self.inputs(angles, rates, reference, reference_rates)
         return np.stack([self.arm * u[0], self.arm * u[1], -u[2]])
 

@@ -46,13 +46,13 @@ class BatchedLyapunovLaw:
 
     def errors(self, angles: Sequence[np.ndarray], reference: np.ndarray
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Roll, pitch and wrapped yaw errors (N,) each."""
+        """Return the roll, pitch and wrapped yaw errors, (N,) each."""
         roll, pitch, yaw = angles
         return roll - reference[0], pitch - reference[1], wrap_angles(yaw - reference[2])
 
     def torques(self, angles: Sequence[np.ndarray], rates: np.ndarray, reference: np.ndarray,
                 reference_rates: np.ndarray) -> np.ndarray:
-        """tau (3, N) [N m] (LyapunovLaw.torques); the reference rates are not used."""
+        """Return tau [N m], shape (3, N), as LyapunovLaw does; reference rates unused."""
         ex, ey, ez = self.errors(angles, reference)
         gx, gy, gz = self.kx * ex, self.ky * ey, self.kz * ez
         roll, pitch = angles[0], angles[1]
@@ -65,7 +65,7 @@ class BatchedLyapunovLaw:
 
     def lyapunov(self, angles: Sequence[np.ndarray], rates: np.ndarray,
                  reference: np.ndarray, reference_rates: np.ndarray) -> np.ndarray:
-        """Per-axis terms of V (3, N) [J] (LyapunovLaw.lyapunov)."""
+        """Return the per-axis terms of V (3, N) [J] (LyapunovLaw.lyapunov)."""
         ex, ey, ez = self.errors(angles, reference)
         p, q, r = rates[0], rates[1], rates[2]
         kx, ky, kz = self.kx, self.ky, self.kz

@@ -98,7 +98,7 @@ def pulses_to_arrays(disturbances: Sequence[Sequence[TorquePulse]], count: int
 
 
 def euler_from_quaternions(quaternion: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Roll, pitch, yaw (N,) of quaternions (4, N) (x, y, z, w), as attitude.euler_from_quaternion."""
+    """Return roll, pitch, yaw (N,) of quaternions (4, N) (attitude.euler_from_quaternion)."""
     x, y, z, w = quaternion
     norm = np.sqrt(x * x + y * y + z * z + w * w)
     x, y, z, w = x / norm, y / norm, z / norm, w / norm
@@ -165,12 +165,12 @@ class BatchedSimulation:
 
     @property
     def time(self) -> float:
-        """Simulated time [s], whole physics steps (as Simulation.time)."""
+        """Return the simulated time [s], whole physics steps (as Simulation.time)."""
         return self.steps * self.physics_step
 
     @property
     def time_ns(self) -> int:
-        """Simulated time in integer nanoseconds (as Simulation.time_ns)."""
+        """Return the simulated time in integer nanoseconds (as Simulation.time_ns)."""
         return round(self.steps * self.physics_step * 1e9)
 
     def steps_for(self, duration: float) -> int:
@@ -183,21 +183,21 @@ class BatchedSimulation:
 
     @property
     def quaternions(self) -> np.ndarray:
-        """Attitude quaternions (4, N), x, y, z, w (a view of the state)."""
+        """Return the attitude quaternion rows x, y, z, w: shape (4, N), a view of the state."""
         return self.state[0:4]
 
     @property
     def rates(self) -> np.ndarray:
-        """Body rates (3, N) [rad/s] (a view of the state)."""
+        """Return the body rate rows p, q, r [rad/s]: shape (3, N), a view of the state."""
         return self.state[4:7]
 
     @property
     def rotor_speeds(self) -> np.ndarray:
-        """Propeller speeds (4, N) [rad/s] (a view of the state)."""
+        """Return the propeller speeds (4, N) [rad/s] (a view of the state)."""
         return self.state[7:11]
 
     def euler_angles(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Roll, pitch, yaw (N,) each, as Simulation.euler_angles (quaternion model)."""
+        """Return roll, pitch, yaw, shape (N,) each, as the scalar Simulation does."""
         return euler_from_quaternions(self.state[0:4])
 
     def _derivative(self, x: np.ndarray, u: np.ndarray, out: np.ndarray) -> np.ndarray:
@@ -381,7 +381,7 @@ class BatchedSimulation:
         self.disturbance = total
 
     def specific_force(self) -> np.ndarray:
-        """Accelerometer reading (3, N), as Simulation.snapshot().specific_force."""
+        """Return the accelerometer reading (3, N), as Simulation.snapshot().specific_force."""
         c = self.params
         qx, qy, qz, qw = self.state[0:4]
         if self.free_flight:

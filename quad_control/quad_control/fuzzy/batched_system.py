@@ -53,7 +53,7 @@ def _scaled_variable(variable: Variable, scale: float) -> Variable:
 
 def scaled_fuzzy_system(template: FuzzySystem, input_scales: Sequence[float],
                         output_scale: float) -> FuzzySystem:
-    """The template with each input variable and the output dilated by its scale (> 0)."""
+    """Return the template with each input and the output dilated by its scale (> 0)."""
     scales = [float(s) for s in input_scales]
     if len(scales) != len(template.inputs):
         raise ValueError(f'{template.name}: {len(scales)} input scales for '
@@ -280,7 +280,7 @@ class BatchedCentroid:
                                       'membership pieces changed (internal error)')
 
     def area_moment(self, levels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Area and first moment (N,) of the aggregates for clip levels (sets, N)."""
+        """Return area and first moment (N,) of the aggregates for clip levels (sets, N)."""
         count = levels.shape[1]
         area = np.zeros(count)
         moment = np.zeros(count)
@@ -346,7 +346,7 @@ class BatchedFuzzySystem:
         self.centroid = BatchedCentroid(list(template.output.sets.values()), lo, hi)
 
     def levels(self, *inputs: np.ndarray) -> np.ndarray:
-        """Clip level of every output set (sets, N), inputs clipped to their universes."""
+        """Return the clip level of every output set (sets, N), inputs clipped to universes."""
         xs = []
         for i, x in enumerate(inputs):
             x = np.asarray(x, dtype=np.float64)
@@ -368,7 +368,7 @@ class BatchedFuzzySystem:
         return levels
 
     def evaluate_detailed(self, *inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Outputs (N,) and whether any rule fired (N,) (FuzzySystem.evaluate_detailed)."""
+        """Return the outputs (N,) and whether a rule fired (N,), as FuzzySystem does."""
         levels = self.levels(*inputs)
         area, moment = self.centroid.area_moment(levels)
         fired = area > 0.0
@@ -379,5 +379,5 @@ class BatchedFuzzySystem:
         return np.where(fired, y, self.middle), fired
 
     def evaluate(self, *inputs: np.ndarray) -> np.ndarray:
-        """Outputs (N,)."""
+        """Return the outputs (N,)."""
         return self.evaluate_detailed(*inputs)[0]
