@@ -276,16 +276,23 @@ class ControllerNode(Node):
     @stops_quietly
     def _on_trajectory_raw(self, data: bytes) -> None:
         """Read a serialized JointTrajectory (size first, see trajectory_cdr) and follow it."""
-        self._follow(self.guard.trajectory_bytes(
-            data, lambda raw: deserialize_message(raw, JointTrajectory)))
+        started = time.perf_counter()
+        decision = self.guard.trajectory_bytes(
+            data, lambda raw: deserialize_message(raw, JointTrajectory))
+        self._follow(decision, time.perf_counter() - started)
 
     @stops_quietly
     def _on_trajectory(self, message: JointTrajectory) -> None:
         """Follow a JointTrajectory object (tests, and what rclpy read)."""
         self._follow(self.guard.trajectory_message(message))
 
-    def _follow(self, decision: Decision) -> None:
-        """Follow an accepted trajectory from its stamp (zero stamp: the next state)."""
+    def _follow(self, decision: Decision, took: Optional[float] = None) -> None:
+        """
+        Follow an accepted trajectory from its stamp (zero stamp: the next state).
+
+        ``took`` is how long reading and checking it held the control thread [s], logged
+        (tests/benchmarks/bench_trajectory.py reports it).
+        """
         if not self._log(decision):
             return
         trajectory, start_ns = decision.value
@@ -295,9 +302,10 @@ class ControllerNode(Node):
             when = f'; starts at t={start_ns * 1e-9:.3f} s'
             if self.guard.last_state_ns is not None:
                 when += f' (in {(start_ns - self.guard.last_state_ns) * 1e-9:.3f} s)'
+        cost = f' (read and checked in {took * 1e3:.1f} ms)' if took is not None else ''
         self.get_logger().info(f'trajectory accepted: {len(trajectory.times)} points over '
                                f'{trajectory.duration:g} s on {", ".join(trajectory.axes)}'
-                               f'{when}')
+                               f'{when}{cost}')
 
     @stops_quietly
     def _on_imu_raw(self, data: bytes) -> None:

@@ -16,7 +16,10 @@ it is decoded, when it arrives at all). For each send, from just before it to 1.
   periods means n - 1 states went unanswered;
 * the worst gap between two command *arrivals* at the probe;
 * the same for the quiet second before the send (the floor on this shared 2-core machine),
-  and the plant's ``failsafe_entries`` from /diagnostics.
+  and the plant's ``failsafe_entries`` from /diagnostics;
+* what the controller logs it spent reading and checking the trajectory in its control
+  thread ("read and checked in X ms", the code after the fix; the gaps include the load of
+  the machine and the transport, this number does not).
 
 Rows: the median over the five sends of the worst stamp gap (max and quiet floor in the note).
 Target: the largest accepted size leaves no state unanswered beyond a few control periods
@@ -162,10 +165,19 @@ def _send(probe: Probe, controller: Any, sender: Any, points: int) -> dict[str, 
     quiet, _ = probe.worst_gaps(quiet_end - 1.0, quiet_end)
     gap, arrival = probe.worst_gaps(sent - 0.05, sent + 1.5)
     log = controller.text()
+    accepted = log.count(f'trajectory accepted: {points} points') > accepted_before
+    # What the controller logs it spent reading and checking it (the code after the fix).
+    costs = re.findall(rf'trajectory accepted: {points} points .* \(read and checked in '
+                       r'([0-9.]+) ms\)', log)
     return {'gap': gap, 'quiet': quiet, 'arrival': arrival,
+            'cost': float(costs[-1]) * 1e-3 if accepted and costs else None,
             'failsafe': int(probe.plant.get('failsafe_entries', '0')) - failsafe_before,
-            'accepted': log.count(f'trajectory accepted: {points} points') > accepted_before,
+            'accepted': accepted,
             'refused': bool(re.search(rf'rejected trajectory \(size\).*{points}', log))}
+
+
+def _ms(value: Optional[float]) -> str:
+    return 'n/a' if value is None else f'{value:.1f} ms'
 
 
 def _summary(points: int, size: int, runs: list[dict[str, Any]]) -> dict[str, Any]:
@@ -176,6 +188,7 @@ def _summary(points: int, size: int, runs: list[dict[str, Any]]) -> dict[str, An
     return {'points': points, 'bytes': size, 'sends': len(runs),
             'worst_gap_ms': ms('gap'), 'max_gap_ms': ms('gap', max),
             'quiet_gap_ms': ms('quiet'), 'arrival_gap_ms': ms('arrival'),
+            'controller_ms': ms('cost'), 'controller_max_ms': ms('cost', max),
             'failsafe_entries': sum(r['failsafe'] for r in runs),
             'outcome': (f'accepted {accepted} of {len(runs)}' if accepted else
                         'refused' if any(r['refused'] for r in runs) else 'not delivered')}
@@ -225,7 +238,9 @@ def collect(quick: bool = False, source: Optional[str] = None) -> dict[str, Any]
                   f'{case["worst_gap_ms"]:.1f} ms, max {case["max_gap_ms"]:.1f} ms (quiet '
                   f'windows: median {case["quiet_gap_ms"]:.1f} ms); arrival gap median '
                   f'{case["arrival_gap_ms"]:.1f} ms; failsafe entries '
-                  f'{case["failsafe_entries"]}', flush=True)
+                  f'{case["failsafe_entries"]}; controller read+check '
+                  f'{_ms(case["controller_ms"])} (max {_ms(case["controller_max_ms"])})',
+                  flush=True)
             rows.append(benchlib.row(
                 f'trajectory.gap_{points}', f'worst command stamp gap, {points}-point '
                 f'trajectory ({case["outcome"]}), median of {repeats}', 'ms',
@@ -234,7 +249,8 @@ def collect(quick: bool = False, source: Optional[str] = None) -> dict[str, Any]
                 check=lambda ours, _: ours <= TARGET_GAP_MS,
                 note=f'max {case["max_gap_ms"]:.1f} ms; quiet median '
                      f'{case["quiet_gap_ms"]:.1f} ms; failsafe entries '
-                     f'{case["failsafe_entries"]}'))
+                     f'{case["failsafe_entries"]}; controller read+check median '
+                     f'{_ms(case["controller_ms"])}'))
     finally:
         sender.stdin.close()
         try:
