@@ -43,6 +43,7 @@ fi
 
 # Executables by name: install/<pkg>/lib/<pkg> of each package, once.
 for _quad_bin in "$_quad_root"/install/*/lib/*/; do
+  [ -d "$_quad_bin" ] || continue  # no install space yet: the glob stayed a pattern
   _quad_bin="${_quad_bin%/}"
   _quad_pkg="${_quad_bin#"$_quad_root"/install/}"
   [ "${_quad_pkg%%/*}" = "${_quad_bin##*/}" ] || continue  # lib/<same pkg> only, not lib/python3.x
