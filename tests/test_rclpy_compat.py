@@ -65,6 +65,17 @@ def test_private_attribute_exists(ros_env, owner, attribute, where, why):
             'quad_msgs_util/rclpy_compat.py must be adapted')
 
 
+@pytest.mark.parametrize('name, methods', compat.C_METHODS, ids=[n for n, _ in compat.C_METHODS])
+def test_c_methods_exist(name, methods):
+    from rclpy.impl.implementation_singleton import rclpy_implementation
+    cls = getattr(rclpy_implementation, name, None)
+    assert cls is not None, f'rclpy changed: rclpy_implementation.{name} is gone'
+    for method in methods:
+        assert hasattr(cls, method), (f'rclpy changed: rclpy_implementation.{name}.{method} is '
+                                      'gone; quad_msgs_util/rclpy_compat.py must be adapted')
+    assert compat.missing_private_attributes() == []
+
+
 def test_every_private_attribute_in_the_module_is_listed():
     """An underscore access added to rclpy_compat without its entry (and test) fails here."""
     path = os.path.join(REPO_ROOT, 'quad_msgs_util', 'quad_msgs_util', 'rclpy_compat.py')
@@ -96,6 +107,13 @@ def test_an_untested_rclpy_gets_a_reason():
     reason = compat.lean_executor_unsupported('99.0.0')
     assert reason is not None and 'rclpy 99.0.0' in reason and '7.1.5' in reason
     assert 'version unknown' in compat.lean_executor_unsupported('')
+
+
+def test_a_missing_attribute_is_a_reason_too(monkeypatch):
+    monkeypatch.setattr(compat, 'C_METHODS', compat.C_METHODS + (('Timer', ('call_timer_v2',)),))
+    reason = compat.lean_executor_unsupported(compat.TESTED_RCLPY_VERSIONS[0])
+    assert reason == ('rclpy lacks rclpy_implementation.Timer.call_timer_v2, which the '
+                      'LeanExecutor uses')
 
 
 def test_make_executor_falls_back_with_one_log_line(ros_env, monkeypatch, capfd):

@@ -54,6 +54,18 @@ PRIVATE_ATTRIBUTES = (
     ('Future', '_set_executor', 'class', 'the executor that runs done-callbacks'),
     ('Waitable', '_futures', 'instance', "the futures a waitable's execute completes"),
 )
+#: The methods of rclpy's C classes (rclpy.impl ... rclpy_implementation.<class>) called here
+#: on the entities' handles and on the wait set.
+C_METHODS = (
+    ('Timer', ('is_timer_ready', 'call_timer', 'pointer')),
+    ('Subscription', ('take_message', 'pointer')),
+    ('Service', ('service_take_request', 'pointer')),
+    ('Client', ('take_response', 'pointer')),
+    ('GuardCondition', ('pointer',)),
+    ('Destroyable', ('__enter__', '__exit__')),
+    ('WaitSet', ('clear_entities', 'add_subscription', 'add_timer', 'add_client', 'add_service',
+                 'add_guard_condition', 'wait', 'get_ready_entities')),
+)
 _OWNERS = {'rclpy_implementation': _rclpy, 'Executor': Executor, 'Subscription': Subscription,
            'Future': Future, 'Waitable': Waitable}
 
@@ -85,9 +97,14 @@ def lean_executor_unsupported(version: Optional[str] = None) -> Optional[str]:
 
 
 def missing_private_attributes() -> list[str]:
-    """Name the class-level attributes of :data:`PRIVATE_ATTRIBUTES` rclpy no longer has."""
-    return [f'{owner}.{attribute}' for owner, attribute, where, _why in PRIVATE_ATTRIBUTES
-            if where == 'class' and not hasattr(_OWNERS[owner], attribute)]
+    """Name what rclpy no longer has of :data:`C_METHODS` and the class-level attributes."""
+    missing = [f'{owner}.{attribute}' for owner, attribute, where, _why in PRIVATE_ATTRIBUTES
+               if where == 'class' and not hasattr(_OWNERS[owner], attribute)]
+    for name, methods in C_METHODS:
+        cls = getattr(_rclpy, name, None)
+        missing += [f'rclpy_implementation.{name}.{m}' for m in methods
+                    if cls is None or not hasattr(cls, m)]
+    return missing
 
 
 # -- executor internals ------------------------------------------------------------------------
