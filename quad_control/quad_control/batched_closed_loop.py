@@ -164,7 +164,17 @@ def closed_loop_from_scenarios(scenarios: Sequence[Any],
                                             else [] for s in scenarios])
     setpoints = np.array([s.setpoint if s.setpoint is not None else (0.0, 0.0, 0.0)
                           for s in scenarios], dtype=np.float64).T
-    reference = BatchedReference(setpoints, [s.build_trajectory() for s in scenarios])
+    built: dict[str, Any] = {}  # one trajectory object per distinct specification
+
+    def trajectory(s: Any) -> Any:
+        if s.trajectory is None:
+            return None
+        key = repr((sorted(s.trajectory.items()), s.duration))
+        if key not in built:
+            built[key] = s.build_trajectory()
+        return built[key]
+
+    reference = BatchedReference(setpoints, [trajectory(s) for s in scenarios])
     if first.controller == 'lyapunov':
         law: BatchedLaw = BatchedLyapunovLaw(controllers, [s.gains for s in scenarios])
     else:

@@ -52,13 +52,21 @@ class BatchedReference:
                 raise ValueError(f'trajectories[{k}]: all or none must carry rates')
         self._times = list(first.times)
         self._rows = [AXES.index(a) for a in first.axes]
-        # (K, axes, N); a vehicle without trajectory gets zeros, replaced by its setpoint
+        # Distinct trajectories once (K, axes, M), each vehicle an index into them (a fleet
+        # flying one trajectory stores it once); M-th column zeros for setpoint vehicles.
+        distinct: dict[int, int] = {}
+        tables = []
+        for traj in trajectories:
+            if traj is not None and id(traj) not in distinct:
+                distinct[id(traj)] = len(tables)
+                tables.append(traj)
         zeros = np.zeros((len(first.times), len(first.axes)))
-        self._positions = np.stack([zeros if t is None else np.array(t.positions)
-                                    for t in trajectories], axis=-1)
+        self._which = np.array([len(tables) if t is None else distinct[id(t)]
+                                for t in trajectories])
+        self._positions = np.stack([np.array(t.positions) for t in tables] + [zeros], axis=-1)
         self._velocities = (None if first.velocities is None else np.stack(
-            [zeros if t is None else np.array(t.velocities) for t in trajectories], axis=-1))
-        self._last = self._positions[-1]
+            [np.array(t.velocities) for t in tables] + [zeros], axis=-1))
+        self._single = len(tables) == 1 and not self._some.any()
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Angles (3, N) and angle rates (3, N) at ``t`` (ReferenceGenerator.sample)."""
@@ -70,15 +78,19 @@ class BatchedReference:
         rows = self._rows
         held = self.setpoints[rows]
         if t <= times[0]:
-            angles[rows] = self._positions[0]
+            angles[rows] = self._column(self._positions[0])
         elif t >= times[-1]:
-            angles[rows] = self._last
+            angles[rows] = self._column(self._positions[-1])
         else:
             self._interpolate(t, angles, rates)
         if self._some.any():
             angles[rows] = np.where(self._some, held, angles[rows])
             rates[rows] = np.where(self._some, 0.0, rates[rows])
         return angles, rates
+
+    def _column(self, table: np.ndarray) -> np.ndarray:
+        """Each vehicle's column of a (axes, M) table: (axes, N), or (axes, 1) for all alike."""
+        return table[:, :1] if self._single else table[:, self._which]
 
     def _interpolate(self, t: float, angles: np.ndarray, rates: np.ndarray) -> None:
         """SampledTrajectory.sample between two samples, every vehicle at once."""
@@ -89,12 +101,13 @@ class BatchedReference:
         t0, t1 = times[i], times[i + 1]
         h = t1 - t0
         s = (t - t0) / h
-        p0, p1 = self._positions[i], self._positions[i + 1]
+        column = self._column
+        p0, p1 = column(self._positions[i]), column(self._positions[i + 1])
         if self._velocities is None:
             angles[rows] = p0 + s * (p1 - p0)
             rates[rows] = (p1 - p0) / h
             return
-        v0, v1 = self._velocities[i], self._velocities[i + 1]
+        v0, v1 = column(self._velocities[i]), column(self._velocities[i + 1])
         s2, s3 = s * s, s * s * s
         h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2
         d00, d10, d01, d11 = 6 * s2 - 6 * s, 3 * s2 - 4 * s + 1, -6 * s2 + 6 * s, 3 * s2 - 2 * s

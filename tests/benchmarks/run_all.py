@@ -53,6 +53,7 @@ BENCHMARKS = (
                                                  '>= 10000/s')),
     ('trajectory', 'bench_trajectory.py', 6, 180.0, ('worst command stamp gap, 5000-point '
                                                      'trajectory', '<= 10 ms')),
+    ('batched', 'bench_batched.py', 7, 300.0, ('batched closed loop', '>= 3,000,000/s')),
 )
 
 

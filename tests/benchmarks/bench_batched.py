@@ -1,0 +1,244 @@
+"""
+Batched closed loop (issue #15): vehicle-steps per second, against the scalar core and RotorPy.
+
+Workload: N = 4096 vehicles (OS4, inertia and motor constants varied per vehicle, initial
+attitudes spread over +-0.3 rad), attitude mode, 1 ms physics steps (RK4 with the motor
+model), the paper's tracking reference (scenarios/paper_tracking_*.yaml), control at the
+scenarios' 500 Hz: each control update is the law, the tilt-compensated thrust and the mixer
+with saturation, then two physics steps. One vehicle-step = one vehicle advanced by one
+physics step with its share of control updates. Also measured: the law run at every physics
+step (1 kHz, Lyapunov), and the plant alone.
+
+Both cores: the vehicle axis is split over worker processes (multiprocessing, fork), each
+owning a BatchedClosedLoop of N / workers vehicles (vehicles are independent, so this is
+the same computation); throughput = all vehicle-steps / (last worker's end - first
+worker's start), workers released together by a barrier after building. Threads are
+measured too (numpy releases the GIL inside each ufunc loop, but ~250 short calls per step
+keep it held most of the time).
+
+Scalar core: ``run_closed_loop`` (Simulation + AttitudeController) of the same scenario, one
+vehicle per worker process, same pool sizes. RotorPy: ``Multirotor.step`` over 1 ms for a
+sample of vehicles (the OS4 parameter dict of bench_plant.py, plant only, no controller),
+time per vehicle-step extrapolated to N. RotorPy's published batched figure (its
+``BatchedMultirotor``, PyTorch: "tens of thousands of steps per second" on CPU) is context,
+not measured here.
+
+Usage: python tests/benchmarks/bench_batched.py [--quick] [--json PATH]
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import sys
+import threading
+import time
+from typing import Any, Callable
+
+import benchlib
+
+benchlib.use_source_tree()
+
+N = 4096
+STEP = 1e-3
+TARGETS = {'lyapunov': (3e6, 1e7), 'fuzzy': (5e5, 2e6)}
+
+
+def _fleet(law: str, count: int, offset: int, rate: float = 500.0):
+    """Build a BatchedClosedLoop of ``count`` vehicles (vehicle indices from ``offset``)."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from quad_control.batched_closed_loop import closed_loop_from_scenarios
+    from quad_control.scenario import load_scenario
+    from quad_plant.vehicle import load_vehicle
+    scenario = load_scenario(str(benchlib.REPO_ROOT / 'scenarios' /
+                                 f'paper_tracking_{law}.yaml'))
+    scenario = replace(scenario, control_rate=rate)
+    base = load_vehicle(scenario.vehicle_file)
+    rng = np.random.default_rng([15, offset])
+    vehicles = [replace(base, inertia_xx=base.inertia_xx * f[0],
+                        inertia_yy=base.inertia_yy * f[1], inertia_zz=base.inertia_zz * f[2],
+                        motor=replace(base.motor, resistance=base.motor.resistance * f[3]))
+                for f in rng.uniform(0.8, 1.2, (count, 4))]
+    scenarios = [replace(scenario, initial_attitude=tuple(a))
+                 for a in rng.uniform(-0.3, 0.3, (count, 3))]
+    return closed_loop_from_scenarios(scenarios, vehicles, vehicles)
+
+
+def _batched_job(law: str, count: int, offset: int, duration: float, what: str,
+                 rate: float) -> Callable[[], tuple[float, float, int]]:
+    """Build the work; return a callable that runs it and gives (start, end, vehicle-steps)."""
+    loop = _fleet(law, count, offset, rate)
+    loop.run(0.02)  # warm-up: first calls, caches
+
+    def run() -> tuple[float, float, int]:
+        t0 = time.perf_counter()
+        if what == 'plant':
+            steps = loop.plant.steps_for(duration)
+            loop.plant.advance_steps(loop.plant.voltages, steps)
+        else:
+            steps = round(duration / loop.control_period) * loop.steps_per_control
+            loop.run(duration)
+        return t0, time.perf_counter(), steps * count
+
+    return run
+
+
+def _scalar_job(law: str, count: int, offset: int, duration: float, what: str,
+                rate: float) -> Callable[[], tuple[float, float, int]]:
+    """One scalar vehicle (Simulation + AttitudeController) per worker."""
+    from quad_control.attitude_controller import AttitudeController
+    from quad_control.closed_loop import run_closed_loop
+    from quad_control.scenario import load_scenario
+    from quad_plant.simulation import Simulation
+    from quad_plant.vehicle import load_vehicle
+    scenario = load_scenario(str(benchlib.REPO_ROOT / 'scenarios' /
+                                 f'paper_tracking_{law}.yaml'))
+    vehicle = load_vehicle(scenario.vehicle_file)
+    sim = Simulation(vehicle, 'attitude', STEP, (0.1, -0.1, 0.05))
+    controller = AttitudeController(vehicle, law, scenario.gains)
+    references = scenario.references()
+    run_closed_loop(sim, controller, references, 0.02, 1.0 / rate)
+
+    def run() -> tuple[float, float, int]:
+        t0 = time.perf_counter()
+        run_closed_loop(sim, controller, references, duration, 1.0 / rate)
+        return t0, time.perf_counter(), round(duration / STEP)
+
+    return run
+
+
+_JOBS = {'batched': _batched_job, 'scalar': _scalar_job}
+
+
+def _worker(kind: str, args: tuple, barrier: Any, results: Any) -> None:
+    run = _JOBS[kind](*args)
+    barrier.wait()
+    results.put(run())
+
+
+def _measure_processes(kind: str, law: str, workers: int, count: int, duration: float,
+                       what: str = 'loop', rate: float = 500.0) -> float:
+    """Vehicle-steps/s of ``workers`` processes sharing ``count`` vehicles."""
+    context = multiprocessing.get_context('fork')
+    barrier = context.Barrier(workers)
+    results = context.Queue()
+    share = count // workers
+    procs = [context.Process(target=_worker, args=(kind, (law, share, k * share, duration,
+                                                          what, rate), barrier, results))
+             for k in range(workers)]
+    for p in procs:
+        p.start()
+    got = [results.get(timeout=600) for _ in procs]
+    for p in procs:
+        p.join()
+    start = min(g[0] for g in got)
+    end = max(g[1] for g in got)
+    return sum(g[2] for g in got) / (end - start)
+
+
+def _measure_threads(law: str, workers: int, count: int, duration: float) -> float:
+    share = count // workers
+    runs = [_batched_job(law, share, k * share, duration, 'loop', 500.0)
+            for k in range(workers)]
+    barrier = threading.Barrier(workers)
+    got: list[tuple[float, float, int]] = []
+
+    def body(run: Callable[[], tuple[float, float, int]]) -> None:
+        barrier.wait()
+        got.append(run())
+
+    threads = [threading.Thread(target=body, args=(r,)) for r in runs]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    return sum(g[2] for g in got) / (max(g[1] for g in got) - min(g[0] for g in got))
+
+
+def _rotorpy_per_step(samples: int, steps: int) -> tuple[float, str]:
+    """Seconds per Multirotor.step (1 ms) over ``samples`` vehicles, or (nan, error)."""
+    try:
+        import numpy as np
+        from bench_plant import _rotorpy_stepper, os4_rotorpy_params
+        from quad_plant.vehicle import default_vehicle_file, load_vehicle
+        vehicle = load_vehicle(default_vehicle_file())
+        params = os4_rotorpy_params(vehicle)
+        times = []
+        rng = np.random.default_rng(15)
+        for _ in range(samples):
+            run, box = _rotorpy_stepper(params, vehicle.hover_rotor_speed)
+            box['state']['q'] = np.array([*rng.uniform(-0.1, 0.1, 3), 1.0])
+            box['state']['q'] /= np.linalg.norm(box['state']['q'])
+            run(5)
+            times.append(run(steps))
+        return benchlib.median(times), ''
+    except Exception as error:  # noqa: BLE001 - the peer's failure is a row, not a stop
+        return float('nan'), f'RotorPy unavailable: {type(error).__name__}: {error}'
+
+
+def collect(quick: bool = False) -> dict[str, Any]:
+    """Measure every configuration; rows and details."""
+    duration = 0.2 if quick else 1.0
+    scalar_duration = 0.5 if quick else 2.0
+    load_start = list(os.getloadavg())
+    details: dict[str, Any] = {'vehicles': N, 'physics_step_s': STEP, 'control_rate_hz': 500,
+                               'simulated_s_per_run': duration, 'load_average_start':
+                               load_start, 'cpus': os.cpu_count()}
+    rates: dict[str, float] = {}
+    for law in ('lyapunov', 'fuzzy'):
+        for workers in (1, 2):
+            rates[f'{law}.processes{workers}'] = _measure_processes(
+                'batched', law, workers, N, duration)
+            rates[f'scalar.{law}.processes{workers}'] = _measure_processes(
+                'scalar', law, workers, workers, scalar_duration)
+        rates[f'{law}.threads2'] = _measure_threads(law, 2, N, duration)
+    rates['lyapunov_1khz.processes2'] = _measure_processes('batched', 'lyapunov', 2, N,
+                                                           duration, rate=1000.0)
+    rates['plant.processes1'] = _measure_processes('batched', 'lyapunov', 1, N, duration,
+                                                   'plant')
+    rates['plant.processes2'] = _measure_processes('batched', 'lyapunov', 2, N, duration,
+                                                   'plant')
+    per_step, rotorpy_error = _rotorpy_per_step(3 if quick else 8, 50 if quick else 200)
+    rotorpy_rate = 1.0 / per_step if per_step == per_step else None
+    details['rotorpy_s_per_vehicle_step'] = per_step
+    details['rotorpy_s_per_4096_vehicle_step_extrapolated'] = per_step * N
+    if rotorpy_error:
+        details['rotorpy_error'] = rotorpy_error
+    details['vehicle_steps_per_s'] = rates
+    details['load_average_end'] = list(os.getloadavg())
+    load = (f'load average {load_start[0]:.1f} at start, {details["load_average_end"][0]:.1f} '
+            f'at end on {os.cpu_count()} CPUs: contended by other jobs')
+    rows = []
+    for law in ('lyapunov', 'fuzzy'):
+        target, moonshot = TARGETS[law]
+        best = max(rates[f'{law}.processes2'], rates[f'{law}.processes1'])
+        rows.append(benchlib.row(
+            f'batched.{law}.vehicle_steps_per_s', f'batched {law} loop, N={N}, 2 processes',
+            'steps/s', rates[f'{law}.processes2'], rates[f'scalar.{law}.processes2'],
+            'scalar core, 2 processes', lower_is_better=False,
+            target=f'>= {target:,.0f}/s', check=lambda ours, _r, t=target: ours >= t,
+            note=(f'1 process {rates[f"{law}.processes1"]:,.0f}, 2 threads '
+                  f'{rates[f"{law}.threads2"]:,.0f}; moonshot {moonshot:,.0f}/s '
+                  f'{"reached" if best >= moonshot else "not reached"}; {load}')))
+        rows.append(benchlib.row(
+            f'batched.{law}.vs_rotorpy', f'batched {law} loop vs RotorPy Multirotor.step',
+            'steps/s', rates[f'{law}.processes2'], rotorpy_rate,
+            'RotorPy step, 1 process (plant only)', lower_is_better=False,
+            note=rotorpy_error or ('RotorPy: sample of vehicles, extrapolated; its published '
+                                   'batched PyTorch figure (tens of thousands of steps/s on '
+                                   'CPU) is context, not measured here')))
+    rows.append(benchlib.row(
+        'batched.lyapunov_1khz.vehicle_steps_per_s', 'batched lyapunov loop, law at 1 kHz',
+        'steps/s', rates['lyapunov_1khz.processes2'], lower_is_better=False))
+    rows.append(benchlib.row(
+        'batched.plant.vehicle_steps_per_s', 'batched plant alone (RK4 + motors), 2 processes',
+        'steps/s', rates['plant.processes2'], rates['plant.processes1'], '1 process',
+        lower_is_better=False))
+    return {'rows': rows, 'details': details}
+
+
+if __name__ == '__main__':
+    sys.exit(benchlib.standalone(collect, __doc__.strip().splitlines()[0]))
