@@ -297,8 +297,8 @@ def test_second_controller_is_an_error_until_it_is_gone(launcher: Any, probe: Pr
     assert plant.running() and controller.running(), launcher.describe()
 
 
-def test_commands_answering_old_states_release_no_failsafe(launcher: Any, probe: Probe,
-                                                          install_exe: Any) -> None:
+def test_commands_answering_old_states_release_no_failsafe(
+        launcher: Any, probe: Probe, install_exe: Any) -> None:
     """
     What a controller resumed after SIGSTOP sends: answers to states 0.47-0.49 s old.
 
@@ -313,7 +313,7 @@ def test_commands_answering_old_states_release_no_failsafe(launcher: Any, probe:
                       lambda v: v.get('failsafe') == 'true')
     publisher = probe.node.create_publisher(JointState, 'motor_command', 10)
     probe.spin_until(lambda: publisher.get_subscription_count() > 0, START_TIMEOUT,
-                     'the plant to match the probe\'s motor_command', launcher.describe)
+                     "the plant to match the probe's motor_command", launcher.describe)
     probe.spin_for(0.3)
 
     def send(stamp_ns: int, volts: float) -> None:
