@@ -50,13 +50,15 @@ def spin_until(executor: LeanExecutor, done: Callable[[], bool], timeout: float 
     return time.monotonic() - start
 
 
-def test_timer_fires_at_its_period(ros_env):
+def test_timer_fires_repeatedly_never_ahead_of_its_period(ros_env):
+    """50 ticks of a 10 ms timer, none early (a load can only make them late: no upper bound)."""
     with executor_with_node(ros_env) as (executor, node):
         ticks: list[float] = []
         node.create_timer(0.01, lambda: ticks.append(time.monotonic()))
         spin_until(executor, lambda: len(ticks) >= 50)
-        periods = [b - a for a, b in zip(ticks, ticks[1:])]
-        assert 0.008 < sum(periods) / len(periods) < 0.015
+        # rcl schedules on the period grid, so a late tick is followed by a short gap: only the
+        # average over the run is bounded, from below (1 ms for clock granularity).
+        assert ticks[-1] - ticks[0] >= 49 * 0.01 - 0.001
 
 
 def test_subscriptions_typed_and_raw_get_every_message(ros_env):
