@@ -56,9 +56,10 @@ def test_timer_fires_repeatedly_never_ahead_of_its_period(ros_env):
         ticks: list[float] = []
         node.create_timer(0.01, lambda: ticks.append(time.monotonic()))
         spin_until(executor, lambda: len(ticks) >= 50)
-        # rcl schedules on the period grid, so a late tick is followed by a short gap: only the
-        # average over the run is bounded, from below (1 ms for clock granularity).
-        assert ticks[-1] - ticks[0] >= 49 * 0.01 - 0.001
+        # rcl keeps its timers on the period grid and skips the grid points a late call missed:
+        # after tick 0 (however late) the next is due at a grid point after it, so 49 more take
+        # over 48 periods.
+        assert ticks[-1] - ticks[0] > 48 * 0.01
 
 
 def test_subscriptions_typed_and_raw_get_every_message(ros_env):
