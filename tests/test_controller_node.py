@@ -49,20 +49,30 @@ SECRET = 'hunter2-SECRET-marker'
 def controller(domain_id: int, **parameters: Any) -> Iterator[Any]:
     """Yield a controller node (private context), its publishes captured, its log kept."""
     import rclpy
-    from quad_control.controller_node import make_controller
+    from quad_control.controller_node import ControllerNode, make_controller
     from rclpy.parameter import Parameter
     from rclpy.publisher import Publisher
     from rclpy.serialization import deserialize_message
+    lines: list[tuple[str, str]] = []
+
+    class Log:
+        def __getattr__(self, level: str) -> Any:
+            return lambda text, **_: lines.append((level, text)) or True
+    log = Log()
     context = rclpy.context.Context()
     rclpy.init(context=context, domain_id=domain_id)
     try:
+        # the class's get_logger while the node is built, so the start-up line is kept too
+        ControllerNode.get_logger = lambda self: log
         node = make_controller(context=context, parameter_overrides=[
             Parameter(k, value=v) for k, v in parameters.items()])
     except BaseException:
         rclpy.try_shutdown(context=context)
         raise
+    finally:
+        del ControllerNode.get_logger
     node.published = []
-    node.log = []
+    node.log = lines
     for publisher in list(vars(node).values()):
         if isinstance(publisher, Publisher):
             def keep(message: Any, topic: str = publisher.topic_name,
@@ -72,11 +82,6 @@ def controller(domain_id: int, **parameters: Any) -> Iterator[Any]:
                 node.published.append((topic, message))
             publisher.publish = keep
             publisher.get_subscription_count = lambda: 1
-
-    class Log:
-        def __getattr__(self, level: str) -> Any:
-            return lambda text, **_: node.log.append((level, text)) or True
-    log = Log()
     node.get_logger = lambda: log
     try:
         yield node
@@ -350,6 +355,88 @@ def test_law_table_parameters_at_start_up(ros_domain_id: int) -> None:
     with pytest.raises(ValueError, match=r'^parameter pid.roll_rate_p = -1.0: must be'):
         with controller(ros_domain_id, **{'pid.roll_rate_p': -1.0}):
             pass
+
+
+# -- #13: every law behind `controller` ----------------------------------------------------------
+@pytest.mark.integration
+def test_every_law_starts_with_its_own_gains_in_the_log(ros_domain_id: int) -> None:
+    from quad_control.attitude_controller import LAWS
+    words = {'lyapunov': 'gains k1=0.05, k2=0.05, k3=0.5',
+             'fuzzy': "fuzzy_file the default (the paper's) (rules: roll 6, pitch 6, yaw 6)",
+             'pid': 'pid.roll_rate_p=0.06', 'lqr': 'lqr.', 'geometric': 'geometric.'}
+    assert set(words) == set(LAWS)
+    for law in LAWS:
+        with controller(ros_domain_id, controller=law) as node:
+            first = node.log[0][1]
+            print(first)
+            assert first.startswith(f'controller {law}, vehicle os4, '), first
+            assert words[law] in first, first
+            assert 'k1=' not in first or law == 'lyapunov', first
+
+
+@pytest.mark.integration
+def test_every_law_switches_at_run_time_with_the_cross_fade(ros_domain_id: int) -> None:
+    """
+    Switch lyapunov -> pid -> lqr -> geometric -> fuzzy -> lyapunov over the real node.
+
+    At each switch the torque starts at the old law's, is half-way at half the blend time and
+    is the new law's after it; V follows the law's layout (none for PID: nothing published,
+    /diagnostics says why).
+    """
+    from quad_msgs_util.cdr_codec import ImuEncoder
+    encoder = ImuEncoder('base_link')
+    blend = 0.2
+    with controller(ros_domain_id, blend_time=blend) as node:
+        updates = []
+        real_update = node.controller.update
+
+        def update(state: Any, reference: Any) -> Any:
+            updates.append((state, reference, node.controller._previous_law))
+            return real_update(state, reference)
+        node.controller.update = update
+        now = 1000 * NS  # behind the clock is accepted; small times keep the fractions exact
+        sequence = ('pid', 'lqr', 'geometric', 'fuzzy', 'lyapunov')
+        old = 'lyapunov'
+        node._on_imu_raw(imu_bytes(now, 0.2))
+        for law in sequence:
+            assert set_parameter(node, 'controller', law).successful
+            before = {topic: len(on(node, topic)) for topic in ('/lyapunov', 'lyapunov_rate')}
+            for fraction in (0.0, 0.5, 1.05):
+                stamp = now + int((0.5 + fraction * blend) * NS)
+                # rates, so that the fuzzy rules fire (at e_dot = 0 none does)
+                node._on_imu_raw(encoder.encode(
+                    stamp, (math.sin(0.1), 0.0, 0.0, math.cos(0.1)), (0.3, -0.2, 0.1),
+                    (0.0, 0.0, 9.81)))
+                state, reference, _ = updates[-1]
+                torque = on(node, 'control_effort')[-1].wrench.torque
+                new_torque = node.controller.laws[law].torques(state, reference)
+                old_torque = node.controller.laws[old].torques(state, reference)
+                expected = [o + min(fraction, 1.0) * (n - o)
+                            for o, n in zip(old_torque, new_torque)]
+                assert [torque.x, torque.y, torque.z] == pytest.approx(expected, abs=1e-12), \
+                    (old, law, fraction)
+            assert node.controller.law_name == law and node.controller._previous_law is None
+            assert any(t.startswith(f'law switched to {law} at t=') for _, t in node.log)
+            values = diagnostics(node)
+            assert values['controller'] == law and values['message'] == f'{law}: running'
+            published = on(node, '/lyapunov')[before['/lyapunov']:]
+            rates = on(node, 'lyapunov_rate')[before['lyapunov_rate']:]
+            assert len(rates) == len(published)
+            if law == 'pid':
+                assert published == [], 'pid published a V'
+                assert values['lyapunov'] == ('none: pid has no Lyapunov function; nothing is '
+                                              'published on lyapunov and lyapunov_rate')
+            else:
+                assert len(published) == 3
+                v = published[-1].vector
+                expected_v = node.controller.laws[law].lyapunov(state, reference)
+                assert (v.x, v.y, v.z) == pytest.approx(expected_v, rel=1e-12)
+                layout = 'total' if law == 'geometric' else 'per_axis'
+                assert values['lyapunov'].startswith(f'{layout}: ')
+                if law == 'geometric':
+                    assert v.x > 0.0 and v.y == v.z == 0.0
+            now += NS
+            old = law
 
 
 def test_reset_transients_ends_the_fade_and_forgets_v() -> None:

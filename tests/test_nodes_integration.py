@@ -434,9 +434,9 @@ def test_switch_controller_mid_flight(launcher: Any, probe: Probe, install_exe: 
                      'diagnostics to report the fuzzy law', lambda: str(diagnostics))
     assert diagnostics['/controller']['message'] == 'fuzzy: running'
 
-    rejected = set_parameters(probe, setter, controller='pid')
+    rejected = set_parameters(probe, setter, controller='bang_bang')
     assert not rejected[0].successful
-    assert all(w in rejected[0].reason for w in ('pid', 'lyapunov', 'fuzzy')), \
+    assert all(w in rejected[0].reason for w in ('bang_bang', 'lyapunov', 'fuzzy', 'pid')), \
         rejected[0].reason
     rejected_gain = set_parameters(probe, setter, k1=-1.0)
     assert not rejected_gain[0].successful and rejected_gain[0].reason, rejected_gain[0]
@@ -516,7 +516,8 @@ def test_bad_startup_parameter_is_one_line_error(launcher: Any, install_exe: Any
     """An invalid value: exit code != 0, one line on stderr naming it and the allowed values."""
     cases = {  # executable: (parameter, words the line must hold)
         'plant_node': ('mode:=flying', ('mode', 'flying', 'attitude', 'free_flight')),
-        'controller_node': ('controller:=pid', ('controller', 'pid', 'lyapunov', 'fuzzy')),
+        'controller_node': ('controller:=bang_bang', ('controller', 'bang_bang', 'lyapunov',
+                                                      'fuzzy', 'geometric')),
     }
     processes = {name: launcher.start(name, [_exe(install_exe, name), '--ros-args', '-p',
                                              param])

@@ -37,7 +37,8 @@ from typing import Any, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
-from quad_control.attitude_controller import AttitudeController, parameter_specs
+from quad_control.attitude_controller import (AttitudeController, LYAPUNOV_LAYOUTS,
+                                              parameter_specs, TABLE_LAWS)
 from quad_control.controller_parameters import (check_value, CONTROLLER_PARAMETERS,
                                                 GUARD_PARAMETERS, ParameterSpec, SPECS)
 from quad_control.fuzzy import FuzzySystemError
@@ -161,9 +162,26 @@ class ControllerNode(Node):
         self.saturated = False
         self.create_timer(0.05, self._check_stale, clock=self.steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=self.steady)
-        self.get_logger().info(f'controller {law}, vehicle {self.hardware_id}, gains {gains}')
+        self.get_logger().info(f'controller {law}, vehicle {self.hardware_id}, '
+                               f'{self.law_settings(law)}')
 
     # -- parameters -------------------------------------------------------------------
+    def law_settings(self, law: str) -> str:
+        """Say what parametrises ``law`` (its gains, or the fuzzy file), for the log."""
+        if law == 'lyapunov':
+            gains = self.controller.laws['lyapunov'].gains  # type: ignore[union-attr]
+            return 'gains ' + ', '.join(f'{name}={value:g}' for name, value in zip(GAINS, gains))
+        if law == 'fuzzy':
+            path = self.get_parameter('fuzzy_file').value or "the default (the paper's)"
+            fuzzy = self.controller.laws['fuzzy']
+            rules = ', '.join(f'{axis} {len(getattr(fuzzy, axis + "_system").rules)}'
+                              for axis in ('roll', 'pitch', 'yaw'))
+            return f'fuzzy_file {path} (rules: {rules})'
+        if law in TABLE_LAWS:
+            values = self.controller.laws[law].parameters  # type: ignore[union-attr]
+            return 'gains ' + ', '.join(f'{name}={value:g}' for name, value in values.items())
+        return ''
+
     def _declare_checked(self) -> None:
         """
         Check every override against the table, then declare the table's parameters.
@@ -340,7 +358,8 @@ class ControllerNode(Node):
         if self.pending_law is not None:
             self.controller.switch(self.pending_law, state.time)
             self.get_logger().info(f'law switched to {self.pending_law} at t={state.time:.3f} s, '
-                                   f'cross-fade {self.controller.blend_time:g} s')
+                                   f'cross-fade {self.controller.blend_time:g} s; '
+                                   f'{self.law_settings(self.pending_law)}')
             self.pending_law = None
         reference = self.references.sample(state.time)
         try:
@@ -370,9 +389,18 @@ class ControllerNode(Node):
         self._publish_monitoring(stamp_ns, reference.angles, output)
 
     def _publish_monitoring(self, stamp_ns: int, angles: tuple, output: Any) -> None:
-        """Publish reference, effort, V and dV/dt, each only while someone subscribes (lazy)."""
+        """
+        Publish reference, effort, V and dV/dt, each only while someone subscribes (lazy).
+
+        V as the law gives it (``output.lyapunov_layout``: per axis or the total in x); a law
+        without one (PID, layout ``none``) publishes nothing on ``lyapunov`` and
+        ``lyapunov_rate`` rather than zeros that would read as "converged" (/diagnostics says
+        so under the key ``lyapunov``).
+        """
         wanted = {publisher for publisher in self.monitoring_pubs
                   if publisher.get_subscription_count()}
+        if output.lyapunov_layout == 'none':
+            wanted -= {self.lyapunov_pub, self.lyapunov_rate_pub}
         if not wanted:
             return
         stamp = time_from_nanoseconds(stamp_ns)
@@ -416,6 +444,14 @@ class ControllerNode(Node):
                     f't={start:.3f} s (in {wait:.3f} s)')
         return {'trajectory': 'active', **values}, ''
 
+    def lyapunov_layout_text(self) -> str:
+        """Say what ``lyapunov`` holds under the active law (/diagnostics key ``lyapunov``)."""
+        layout = self.controller.law.lyapunov_layout
+        if layout == 'none':
+            return (f'none: {self.controller.law_name} has no Lyapunov function; nothing is '
+                    'published on lyapunov and lyapunov_rate')
+        return f'{layout}: {LYAPUNOV_LAYOUTS[layout]}'
+
     @stops_quietly
     def _publish_diagnostics(self) -> None:
         """Publish status and counters on /diagnostics."""
@@ -432,7 +468,8 @@ class ControllerNode(Node):
         values = {'controller': self.controller.law_name, 'updates': str(self.updates),
                   'saturated': 'true' if self.saturated else 'false',
                   'saturated_updates': str(self.saturated_updates),
-                  'commands_published': str(self.commands_published)}
+                  'commands_published': str(self.commands_published),
+                  'lyapunov': self.lyapunov_layout_text()}
         values.update(self.guard.values(time.monotonic()))
         values.update(trajectory)
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
