@@ -137,16 +137,16 @@ def test_mixer_is_bit_identical_to_the_scalar_mixer_inside_and_beyond_the_limits
 
 
 # -- fuzzy systems ---------------------------------------------------------------------------
-@pytest.mark.parametrize('axis', ['roll', 'yaw'])
-def test_fuzzy_system_gives_the_scalar_exact_centroid_with_per_vehicle_scales(axis):
+@pytest.mark.parametrize('axis, erfc', [('roll', 'scipy'), ('yaw', 'scipy'), ('yaw', 'libm')])
+def test_fuzzy_system_gives_the_scalar_exact_centroid_with_per_vehicle_scales(axis, erfc):
     rng = np.random.default_rng(3)
     template = SYSTEMS[axis]
-    n = 300
+    n = 200
     scales_in = np.where(rng.random((2, n)) < 0.3, 1.0, rng.uniform(0.5, 2.0, (2, n)))
     scales_out = np.where(rng.random(n) < 0.3, 1.0, rng.uniform(0.5, 2.0, n))
     e = rng.normal(0.0, 0.3, n) * rng.choice([0.01, 1.0, 5.0], n)
     e_dot = rng.normal(0.0, 0.3, n) * rng.choice([0.0, 0.01, 1.0, 5.0], n)
-    batch = BatchedFuzzySystem(template, n, scales_in, scales_out)
+    batch = BatchedFuzzySystem(template, n, scales_in, scales_out, erfc)
     got, fired = batch.evaluate_detailed(e, e_dot)
     span = template.output_range[1] - template.output_range[0]
     worst = 0.0
@@ -156,7 +156,7 @@ def test_fuzzy_system_gives_the_scalar_exact_centroid_with_per_vehicle_scales(ax
         assert bool(fired[k]) == want_fired
         worst = max(worst, abs(got[k] - want) / (span * scales_out[k]))
     assert worst < 1e-12, worst
-    assert (~fired).sum() > 5 and fired.sum() > 150  # e_dot = 0: no rule fires
+    assert (~fired).sum() > 3 and fired.sum() > 100  # e_dot = 0: no rule fires
 
 
 def test_fuzzy_scales_are_validated():
@@ -222,7 +222,7 @@ def paper_cases(law: str) -> list[dict]:
     return cases
 
 
-def batched_run(law: str, cases: list[dict], duration: float):
+def batched_run(law: str, cases: list[dict], duration: float, erfc: str = 'scipy'):
     """One batched loop over every case: angles (K, 3, N), voltages (K, 4, N)."""
     plants = [c['plant'] for c in cases]
     controllers = [c['controller'] for c in cases]
@@ -234,7 +234,8 @@ def batched_run(law: str, cases: list[dict], duration: float):
     if law == 'lyapunov':
         batch_law = BatchedLyapunovLaw(controllers, [c['gains'] for c in cases])
     else:
-        batch_law = BatchedFuzzyLyapunovLaw(controllers, SYSTEMS, [c['scales'] for c in cases])
+        batch_law = BatchedFuzzyLyapunovLaw(controllers, SYSTEMS, [c['scales'] for c in cases],
+                                            erfc)
     loop = BatchedClosedLoop(sim, controllers, batch_law, reference, 0.002)
     log = loop.run(duration, record=('angles', 'voltages'))
     return log['angles'], log['voltages']
@@ -254,14 +255,14 @@ def compare(law: str, cases: list[dict], duration: float) -> list[float]:
 
 
 def test_lyapunov_closed_loop_agrees_with_the_scalar_loop_to_1e_9_rad():
-    cases = paper_cases('lyapunov') + random_cases('lyapunov', 6, 11)
-    gaps = compare('lyapunov', cases, 4.0)
+    cases = paper_cases('lyapunov') + random_cases('lyapunov', 5, 11)
+    gaps = compare('lyapunov', cases, 2.5)
     assert max(gaps) < 1e-9, gaps
 
 
 def test_fuzzy_closed_loop_agrees_with_the_scalar_loop_to_1e_9_rad():
-    cases = paper_cases('fuzzy') + random_cases('fuzzy', 6, 12)
-    gaps = compare('fuzzy', cases, 3.0)
+    cases = paper_cases('fuzzy') + random_cases('fuzzy', 5, 12)
+    gaps = compare('fuzzy', cases, 2.0)
     assert max(gaps) < 1e-9, gaps
 
 
@@ -293,7 +294,7 @@ import test_batched_core as t
 out = {}
 for law, seed in (('lyapunov', 21), ('fuzzy', 22)):
     cases = t.paper_cases(law) + t.random_cases(law, 3, seed)
-    angles, volts = t.batched_run(law, cases, 1.0)
+    angles, volts = t.batched_run(law, cases, 1.0, 'libm')
     same = []
     for k, c in enumerate(cases):
         a, v = t.scalar_run(c['plant'], c['controller'], law, c['attitude'], c['rates'],

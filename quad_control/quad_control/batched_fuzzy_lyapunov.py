@@ -55,7 +55,8 @@ class BatchedFuzzyLyapunovLaw:
 
     def __init__(self, vehicles: Sequence[VehicleParameters],
                  systems: Mapping[str, FuzzySystem],
-                 fuzzy_scales: Optional[Sequence[Optional[FuzzyScales]]] = None) -> None:
+                 fuzzy_scales: Optional[Sequence[Optional[FuzzyScales]]] = None,
+                 erfc: str = 'scipy') -> None:
         n = len(vehicles)
         if fuzzy_scales is not None and len(fuzzy_scales) != n:
             raise ValueError(f'fuzzy_scales: {len(fuzzy_scales)} for {n} vehicles: must be '
@@ -69,7 +70,7 @@ class BatchedFuzzyLyapunovLaw:
             inputs = np.array([[s[axis]['e'] for s in per_vehicle],
                                [s[axis]['e_dot'] for s in per_vehicle]])
             outputs = np.array([s[axis]['u'] for s in per_vehicle])
-            self.systems[axis] = BatchedFuzzySystem(systems[axis], n, inputs, outputs)
+            self.systems[axis] = BatchedFuzzySystem(systems[axis], n, inputs, outputs, erfc)
         self.no_rule_fired = np.zeros(n, dtype=np.int64)
 
     def errors(self, angles: Sequence[np.ndarray], rates: np.ndarray, reference: np.ndarray,

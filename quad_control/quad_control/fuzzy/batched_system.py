@@ -20,8 +20,9 @@ FuzzySystem, the scalar reference of that vehicle.
   its closed-form antiderivatives), summed over S in the order of the scalar engine (its
   submask enumeration is descending, ours too), so no sampling and no discretised sum.
 
-erfc has no numpy ufunc; libm's own (``math.erfc``) is applied per element to the Gaussian
-cuts only, so that the values are those of the scalar engine.
+erfc has no numpy ufunc: the Gaussian cuts use scipy's (``erfc='scipy'``, the default) or
+libm's own ``math.erfc`` per element (``erfc='libm'``: the scalar engine's values bit for
+bit, at a Python call per element).
 """
 
 from __future__ import annotations
@@ -40,7 +41,20 @@ from quad_control.fuzzy.membership import make_membership, MembershipFunction
 _SCALED = {'trapmf': ('a', 'b', 'c', 'd'), 'trimf': ('a', 'b', 'c'),
            'gaussmf': ('mean', 'sigma'), 'zmf': ('a', 'b'), 'smf': ('a', 'b')}
 
-_erfc = np.frompyfunc(math.erfc, 1, 1)
+_libm_erfc = np.frompyfunc(math.erfc, 1, 1)
+#: Which erfc the Gaussian cuts use: libm's (the scalar engine's, bit for bit; a Python call
+#: per element) or scipy's ufunc (about 20 times faster; differs from libm's in the last
+#: bits, well within 1e-15 of the centroid).
+ERFC = ('libm', 'scipy')
+
+
+def _erfc_function(name: str) -> Callable[[np.ndarray], np.ndarray]:
+    if name == 'libm':
+        return lambda x: _libm_erfc(x).astype(np.float64)
+    if name == 'scipy':
+        from scipy.special import erfc
+        return erfc
+    raise ValueError(f'erfc = {name!r}: must be one of {", ".join(ERFC)}')
 
 
 def _scaled_variable(variable: Variable, scale: float) -> Variable:
@@ -139,7 +153,8 @@ def _quadratic_cut(base: float, q: float, r: float, side: float) -> Cut:
     return cut
 
 
-def _gaussian_cut(mean: float, sigma: float, side: float) -> Cut:
+def _gaussian_cut(mean: float, sigma: float, side: float,
+                  erfc: Callable[[np.ndarray], np.ndarray]) -> Cut:
     scale = 1.0 / (sigma * math.sqrt(2.0))
     area = sigma * math.sqrt(0.5 * math.pi)
     s2 = sigma * sigma
@@ -149,12 +164,13 @@ def _gaussian_cut(mean: float, sigma: float, side: float) -> Cut:
     def cut(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         below = t < 1.0
         u = np.where(below, width * np.sqrt(-2.0 * np.log(np.where(below, t, 1.0))), 0.0)
-        f = tail * area * _erfc(side * u * scale).astype(np.float64)
+        f = tail * area * erfc(side * u * scale)
         return mean + u, f, mean * f - s2 * t
     return cut
 
 
-def _segment_cuts(mf: MembershipFunction) -> list[Optional[Cut]]:
+def _segment_cuts(mf: MembershipFunction, erfc: Callable[[np.ndarray], np.ndarray]
+                  ) -> list[Optional[Cut]]:
     """Vectorised ``cut`` of each of ``mf.segments`` (None for constant pieces)."""
     p = mf.params
     if mf.kind in ('trapmf', 'trimf'):
@@ -169,8 +185,8 @@ def _segment_cuts(mf: MembershipFunction) -> list[Optional[Cut]]:
             out.append(_linear_cut(d, -(1.0 / (d - c))))
         return out + [None]
     if mf.kind == 'gaussmf':
-        return [_gaussian_cut(p['mean'], p['sigma'], -1.0),
-                _gaussian_cut(p['mean'], p['sigma'], 1.0)]
+        return [_gaussian_cut(p['mean'], p['sigma'], -1.0, erfc),
+                _gaussian_cut(p['mean'], p['sigma'], 1.0, erfc)]
     a, b = p['a'], p['b']
     q = 2.0 / ((b - a) * (b - a))
     if mf.kind == 'zmf':
@@ -194,37 +210,55 @@ class _SubsetTerm:
         self.right_all = clipped.right_all
         self.left_keys = np.array(clipped.left_keys, dtype=np.float64)
         self.right_keys = np.array(clipped.right_keys, dtype=np.float64)
-        self.left = [(e[0], e[1], cuts.get(id(e[2])), *e[3:]) for e in clipped.left]
-        self.right = [(e[0], e[1], cuts.get(id(e[2])), *e[3:]) for e in clipped.right]
+        self.left = self._table(clipped.left, cuts, clipped.split, clipped.left_all)
+        self.right = self._table(clipped.right, cuts, clipped.split, clipped.right_all)
 
-    def _flank(self, t: np.ndarray, keys: np.ndarray, entries: list, end: float,
-               total: tuple[float, float], sign: float
+    @staticmethod
+    def _table(entries: list, cuts: dict[int, Cut], split: float,
+               total: tuple[float, float]) -> tuple:
+        """
+        Flank entries as gather arrays, plus a last row for "beyond every key".
+
+        Row i: (value at the piece's inner end, that end, offsets of the cut, cumulative
+        integrals); the last row (value +inf: never cut) is (split, flank total).
+        """
+        inf = math.inf
+        value = np.array([e[0] for e in entries] + [inf])
+        end = np.array([e[1] for e in entries] + [split])
+        off_a = np.array([e[3] for e in entries] + [0.0])
+        off_m = np.array([e[4] for e in entries] + [0.0])
+        cum_a = np.array([e[5] for e in entries] + [total[0]])
+        cum_m = np.array([e[6] for e in entries] + [total[1]])
+        cut = [(k, cuts[id(e[2])]) for k, e in enumerate(entries) if id(e[2]) in cuts]
+        return value, end, off_a, off_m, cum_a, cum_m, cut
+
+    @staticmethod
+    def _flank(t: np.ndarray, keys: np.ndarray, table: tuple, sign: float
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """ClippedMin.make_term's bisect and cut on one flank, every vehicle at once."""
+        value, end, off_a, off_m, cum_a, cum_m, cuts = table
         i = np.searchsorted(keys, t, side='left')
-        y = np.full(t.shape, end)
-        fa = np.full(t.shape, total[0])
-        fm = np.full(t.shape, total[1])
-        for k, (v, y_end, cut, off_a, off_m, cum_a, cum_m) in enumerate(entries):
-            here = i == k
-            if not here.any():
-                continue
-            whole = here & (v >= t)
-            y[whole], fa[whole], fm[whole] = y_end, cum_a, cum_m
-            part = here & ~whole
-            if part.any():
-                x, f, m = cut(t[part])
-                y[part] = x
+        y, fa, fm = end[i], cum_a[i], cum_m[i]
+        part = np.flatnonzero(value[i] < t)
+        if part.size:
+            ip = i[part]
+            tp = t[part]
+            for k, cut in cuts:
+                sel = ip == k if len(cuts) > 1 else slice(None)
+                x, f, m = cut(tp[sel])
+                if not x.size:
+                    continue
+                where = part[sel]
+                y[where] = x
                 if sign > 0:
-                    fa[part], fm[part] = off_a + f, off_m + m
+                    fa[where], fm[where] = off_a[k] + f, off_m[k] + m
                 else:
-                    fa[part], fm[part] = off_a - f, off_m - m
+                    fa[where], fm[where] = off_a[k] - f, off_m[k] - m
         return y, fa, fm
 
     def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        lft, a_l, m_l = self._flank(t, self.left_keys, self.left, self.split, self.left_all,
-                                    1.0)
-        rgt, a_r, m_r = self._flank(t, self.right_keys, self.right, self.split,
-                                    self.right_all, -1.0)
+        lft, a_l, m_l = self._flank(t, self.left_keys, self.left, 1.0)
+        rgt, a_r, m_r = self._flank(t, self.right_keys, self.right, -1.0)
         w = t * (rgt - lft)
         sign = self.sign
         area = sign * (w + a_l + a_r)
@@ -239,15 +273,17 @@ class _SubsetTerm:
 class BatchedCentroid:
     """ExactCentroid of a fixed list of output sets, for N clip-level vectors at once."""
 
-    def __init__(self, sets: Sequence[MembershipFunction], lo: float, hi: float) -> None:
+    def __init__(self, sets: Sequence[MembershipFunction], lo: float, hi: float,
+                 erfc: str = 'scipy') -> None:
         self.sets = tuple(sets)
+        function = _erfc_function(erfc)
         self.lo, self.hi = lo, hi
         n = len(sets)
         cross = {(i, j): crossings(sets[i], sets[j], lo, hi)
                  for i in range(n) for j in range(i + 1, n)}
         cuts: dict[int, Cut] = {}
         for mf in sets:
-            for segment, cut in zip(mf.segments, _segment_cuts(mf)):
+            for segment, cut in zip(mf.segments, _segment_cuts(mf, function)):
                 if cut is not None:
                     cuts[id(segment.cut)] = cut
                     self._check_cut(segment, cut)
@@ -306,7 +342,7 @@ class BatchedFuzzySystem:
 
     def __init__(self, template: FuzzySystem, count: int,
                  input_scales: Optional[np.ndarray] = None,
-                 output_scales: Optional[np.ndarray] = None) -> None:
+                 output_scales: Optional[np.ndarray] = None, erfc: str = 'scipy') -> None:
         n_in = len(template.inputs)
         scales_in = (np.ones((n_in, count)) if input_scales is None
                      else np.array(input_scales, dtype=np.float64).reshape(n_in, count))
@@ -343,7 +379,7 @@ class BatchedFuzzySystem:
                        rule.connective, names.index(rule.consequent))
                       for rule in template.rules]
         self.set_count = len(names)
-        self.centroid = BatchedCentroid(list(template.output.sets.values()), lo, hi)
+        self.centroid = BatchedCentroid(list(template.output.sets.values()), lo, hi, erfc)
 
     def levels(self, *inputs: np.ndarray) -> np.ndarray:
         """Return the clip level of every output set (sets, N), inputs clipped to universes."""
