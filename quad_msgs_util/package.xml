@@ -16,9 +16,11 @@
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-ruamel.yaml</exec_depend>
   <!-- rosbags and mcap (Foxglove's MCAP library, writes the bags) have no rosdep key:
        both come from PyPI (requirements/runtime.txt, versions in constraints.txt) -->
 

@@ -154,8 +154,8 @@ _REQUIRED = ('name', 'version', 'description', 'maintainer', 'license')
 #: Imported modules that are Python (not ROS) packages, and their rosdep keys; None: from
 #: PyPI only (requirements/runtime.txt), no rosdep key to declare.
 _PYTHON_KEYS = {'yaml': 'python3-yaml', 'numpy': 'python3-numpy', 'scipy': 'python3-scipy',
-                'matplotlib': 'python3-matplotlib', 'rosbags': None, 'mcap': None,
-                'zstandard': None, 'lz4': None}
+                'matplotlib': 'python3-matplotlib', 'ruamel': 'python3-ruamel.yaml',
+                'rosbags': None, 'mcap': None, 'zstandard': None, 'lz4': None}
 #: ROS packages that this workspace's venv does not install (not on PyPI), so the ament
 #: index cannot tell that they are ROS packages.
 _ROS_NOT_INSTALLED = ('launch', 'launch_ros', 'ros2cli', 'rosbag2_py', 'tf2_msgs')
@@ -231,13 +231,22 @@ def test_package_xml_declares_what_the_package_imports(pkg):
     package = parse_package(_package_xml(pkg))
     declared = {d.name for d in package.exec_depends}  # <depend> counts as exec_depend too
     ros_packages = _ament_packages() | set(_ROS_NOT_INSTALLED)
-    missing = []
+    missing, unknown = [], []
     for module, where in sorted(_imports(pkg).items()):
-        if module == pkg:
+        if module == pkg or module in sys.stdlib_module_names or module == '__future__':
             continue
-        key = _PYTHON_KEYS.get(module, module if module in ros_packages else None)
+        if module in _PYTHON_KEYS:
+            key = _PYTHON_KEYS[module]
+        elif module in ros_packages:
+            key = module
+        else:
+            unknown.append(f'{module} ({where})')
+            continue
         if key is not None and key not in declared:
             missing.append(f'{key} (import {module} in {where})')
+    assert not unknown, (f'{pkg} imports {", ".join(unknown)}: neither a ROS package nor in '
+                         '_PYTHON_KEYS of tests/test_workspace.py (add it with its rosdep key, '
+                         'or None when it comes from PyPI only)')
     assert not missing, f'{pkg}/package.xml lacks <exec_depend> on: {", ".join(missing)}'
 
 
