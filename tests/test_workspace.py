@@ -81,7 +81,11 @@ def test_share_files_installed(ros_env):
         assert os.path.isfile(os.path.join(share, 'package.xml'))
         src = os.path.join(REPO_ROOT, pkg)
         wanted = ['LICENSE', 'CHANGELOG.rst']
-        for directory in ('config', 'launch'):
+        # Every data directory of the package (config/, launch/, layouts/, ...): all but the
+        # Python package itself, resource/ (the ament index marker) and test/.
+        data_dirs = [d for d in os.listdir(src) if os.path.isdir(os.path.join(src, d))
+                     and d not in (pkg, 'resource', 'test', '__pycache__')]
+        for directory in data_dirs:
             wanted += [os.path.relpath(path, src) for path in
                        glob.glob(os.path.join(src, directory, '**', '*'), recursive=True)
                        if os.path.isfile(path) and '__pycache__' not in path]
@@ -89,6 +93,7 @@ def test_share_files_installed(ros_env):
             assert os.path.isfile(os.path.join(share, rel)), (
                 '%s of %s not installed: a data_files line missing in its setup.py, or run '
                 '`make setup` to rebuild' % (rel, pkg))
+        assert 'config' in data_dirs, data_dirs
 
 
 _SUB = """
