@@ -352,7 +352,8 @@ def test_law_table_parameters_at_start_up(ros_domain_id: int) -> None:
         values = node.controller.law_parameters()
         assert values['pid.roll_rate_p'] == 0.1 and values['lqr.roll_r_torque'] == 50.0
         assert node.get_parameter('lqr.roll_r_torque').value == 50.0
-    with pytest.raises(ValueError, match=r'^parameter pid.roll_rate_p = -1.0: must be'):
+    with pytest.raises(ValueError, match=r'^parameter pid.roll_rate_p = -1.0: out of range '
+                                         r'\[0.0, 10.0\] N m s/rad$'):
         with controller(ros_domain_id, **{'pid.roll_rate_p': -1.0}):
             pass
 

@@ -40,12 +40,12 @@ from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from quad_control.attitude_controller import (AttitudeController, LYAPUNOV_LAYOUTS,
                                               parameter_specs, TABLE_LAWS)
 from quad_control.controller_parameters import (check_value, CONTROLLER_PARAMETERS,
-                                                GUARD_PARAMETERS, ParameterSpec, SPECS)
+                                                GUARD_PARAMETERS, SPECS)
 from quad_control.fuzzy import FuzzySystemError
 from quad_control.fuzzy_lyapunov import FuzzyLyapunovLaw
 from quad_control.input_guard import (cap, Decision, GuardSettings, InputGuard,
                                       trajectory_from_message)
-from quad_control.laws.parameters import ParameterSpec as LawSpec, validated
+from quad_control.laws.parameters import validated
 from quad_control.lyapunov import check_gains
 from quad_control.reference import ReferenceGenerator
 from quad_msgs_util import topics
@@ -53,10 +53,10 @@ from quad_msgs_util.cdr_codec import decode_imu, JointStateEncoder
 from quad_msgs_util.conversions import (stamp_nanoseconds, time_from_nanoseconds,
                                         vector3_stamped, vector3_values, wrench_stamped)
 from quad_msgs_util.node_runtime import run_node, stops_quietly, ThrottledWarnings
+from quad_msgs_util.parameter_descriptors import descriptor
 from quad_msgs_util.raw_input import MalformedMessage, read_raw
 from quad_plant.vehicle import default_vehicle_file, load_vehicle, VehicleFileError
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
@@ -70,34 +70,6 @@ LAW_SPECS = {spec.name: spec for spec in parameter_specs()}
 _LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN}
 
 __all__ = ['ControllerNode', 'main', 'make_controller', 'trajectory_from_message']
-
-
-def law_descriptor(spec: LawSpec) -> ParameterDescriptor:
-    """ROS descriptor of a law's table parameter (its range, its unit in the description)."""
-    result = ParameterDescriptor(description=f'{spec.description} [{spec.unit}]'
-                                 if spec.unit else spec.description)
-    if spec.type is int:
-        result.integer_range = [IntegerRange(from_value=int(spec.minimum),
-                                             to_value=int(spec.maximum), step=1)]
-    else:
-        result.floating_point_range = [FloatingPointRange(from_value=float(spec.minimum),
-                                                          to_value=float(spec.maximum))]
-    return result
-
-
-def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
-    """ROS descriptor of a parameter of the table (range, allowed values, read-only)."""
-    result = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
-    if spec.low is not None and spec.high is not None:
-        if spec.type_name == 'INTEGER':
-            result.integer_range = [IntegerRange(from_value=int(spec.low),
-                                                 to_value=int(spec.high), step=1)]
-        else:
-            result.floating_point_range = [FloatingPointRange(from_value=float(spec.low),
-                                                              to_value=float(spec.high))]
-    if spec.choices:
-        result.additional_constraints = f'one of {", ".join(spec.choices)}'
-    return result
 
 
 class ControllerNode(Node):
@@ -212,7 +184,7 @@ class ControllerNode(Node):
                                    descriptor(spec), ignore_override=True)
         for spec in LAW_SPECS.values():
             self.declare_parameter(spec.name, values.get(spec.name, spec.default),
-                                   law_descriptor(spec), ignore_override=True)
+                                   descriptor(spec), ignore_override=True)
 
     def _check_parameters(self, parameters: list) -> SetParametersResult:
         """Check run-time changes (rclpy has checked type, range and read-only before)."""

@@ -8,22 +8,16 @@ and the two bags can be compared message by message.
 from __future__ import annotations
 
 from quad_control.closed_loop import ClosedLoopLog
-from quad_msgs_util import topics
+from quad_msgs_util import interface as topics
 from quad_msgs_util.bag_writer import BagWriter, offered_qos
 from quad_msgs_util.cdr_codec import ImuEncoder, JointStateEncoder
 from quad_msgs_util.conversions import time_from_nanoseconds, vector3_stamped, wrench_stamped
 from rclpy.serialization import serialize_message
 
-_TYPES = {
-    topics.IMU: 'sensor_msgs/msg/Imu',
-    topics.ATTITUDE: 'geometry_msgs/msg/Vector3Stamped',
-    topics.ROTOR_SPEEDS: 'sensor_msgs/msg/JointState',
-    topics.MOTOR_COMMAND: 'sensor_msgs/msg/JointState',
-    topics.ATTITUDE_REFERENCE: 'geometry_msgs/msg/Vector3Stamped',
-    topics.CONTROL_EFFORT: 'geometry_msgs/msg/WrenchStamped',
-    topics.LYAPUNOV: 'geometry_msgs/msg/Vector3Stamped',
-    topics.LYAPUNOV_RATE: 'geometry_msgs/msg/Vector3Stamped',
-}
+#: The topics a closed-loop log holds (types and QoS: the interface table).
+WRITTEN = (topics.IMU, topics.ATTITUDE, topics.ROTOR_SPEEDS, topics.MOTOR_COMMAND,
+           topics.ATTITUDE_REFERENCE, topics.CONTROL_EFFORT, topics.LYAPUNOV,
+           topics.LYAPUNOV_RATE)
 
 
 def write_log_bag(log: ClosedLoopLog, path: str, frame_id: str = 'base_link') -> dict[str, int]:
@@ -33,8 +27,10 @@ def write_log_bag(log: ClosedLoopLog, path: str, frame_id: str = 'base_link') ->
     imu = ImuEncoder(frame_id)
     rotors = JointStateEncoder(topics.ROTOR_NAMES)
     try:
-        for topic, msgtype in _TYPES.items():
-            writer.add_topic('/' + topic, msgtype, [offered_qos('reliable', 'volatile')])
+        for topic in WRITTEN:
+            spec = topics.BY_NAME[topic]
+            writer.add_topic('/' + topic, spec.msgtype,
+                             [offered_qos(spec.qos.reliability, spec.qos.durability)])
         for plant, reference, output in zip(log.plant, log.references, log.outputs):
             stamp_ns = plant.time_ns
             stamp = time_from_nanoseconds(stamp_ns)

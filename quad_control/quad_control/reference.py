@@ -14,8 +14,7 @@ import math
 from typing import Optional, Sequence
 
 import numpy as np
-
-AXES = ('roll', 'pitch', 'yaw')
+from quad_msgs_util.interface import AXIS_NAMES as AXES
 
 
 @dataclass(frozen=True)

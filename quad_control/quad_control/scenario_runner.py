@@ -17,12 +17,11 @@ import time
 from typing import Callable, Optional, Sequence
 
 from quad_control.scenario import Scenario
+from quad_msgs_util.interface import ATTITUDE_MODE_TOPICS
 from quad_msgs_util.managed_process import ManagedProcess
 
-#: Topics every scenario bag holds.
-RECORDED_TOPICS = ('imu', 'attitude', 'rotor_speeds', 'motor_command', 'attitude_reference',
-                   'control_effort', 'lyapunov', 'lyapunov_rate', 'attitude_setpoint',
-                   'attitude_trajectory', '/diagnostics', '/clock')
+#: Topics every scenario bag holds: all of an attitude-mode run (the interface table's).
+RECORDED_TOPICS = ATTITUDE_MODE_TOPICS
 
 #: The plant logs "sim time T s of D s" at every tenth of a bounded run.
 PROGRESS = re.compile(r'sim time ([0-9.]+) s of')

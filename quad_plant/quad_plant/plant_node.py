@@ -43,17 +43,16 @@ from quad_msgs_util.cdr_codec import decode_joint_state, ImuEncoder, JointStateE
 from quad_msgs_util.conversions import (stamp_nanoseconds, time_from_nanoseconds,
                                         vector3_stamped)
 from quad_msgs_util.node_runtime import run_node, stops_quietly, ThrottledWarnings
+from quad_msgs_util.parameter_descriptors import descriptor
 from quad_msgs_util.raw_input import MalformedMessage, read_raw
 from quad_plant.attitude import rotation_matrix
 from quad_plant.disturbance import DisturbanceSchedule, TorquePulse
-from quad_plant.plant_parameters import (CHECKED, check_value, ParameterSpec,
-                                         PLANT_PARAMETERS, SPECS)
+from quad_plant.plant_parameters import check_value, CHECKED, PLANT_PARAMETERS, SPECS
 from quad_plant.simulation import Simulation
 from quad_plant.supervisor import (cap_text, CommandDecision, PlantSupervisor,
                                    SupervisorSettings)
 from quad_plant.vehicle import default_vehicle_file, load_vehicle, VehicleFileError
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMessage
@@ -65,21 +64,6 @@ UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'  # rmw's node name of an endpoint whose nod
 #: Run-time parameters the supervisor reads.
 SUPERVISOR_PARAMETERS = ('command_timeout', 'lockstep_timeout', 'failsafe',
                          'multiple_command_sources')
-
-
-def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
-    """ROS descriptor of a parameter of the table (range, allowed values, read-only)."""
-    result = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
-    if spec.low is not None:
-        if spec.type_name == 'INTEGER':
-            result.integer_range = [IntegerRange(from_value=int(spec.low),
-                                                 to_value=int(spec.high), step=1)]
-        else:
-            result.floating_point_range = [FloatingPointRange(from_value=float(spec.low),
-                                                              to_value=float(spec.high))]
-    if spec.choices:
-        result.additional_constraints = f'one of {", ".join(spec.choices)}'
-    return result
 
 
 class PlantNode(Node):

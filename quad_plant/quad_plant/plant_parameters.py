@@ -1,42 +1,21 @@
 """
-The plant node's parameters as one table, and their checks, with no ROS in it.
+The plant node's parameters as one table (no ROS in it).
 
 The node declares every parameter from :data:`PLANT_PARAMETERS` (name, default, range or
-allowed values, read-only, meaning) and checks every value with :func:`check_value` twice:
-the overrides given at start-up before anything is declared (so a bad value is a one-line
-error naming the parameter, never rclpy's exception text), and each run-time change in the
-on-set callback (a rejected value keeps the old one). Reasons quote the value capped, never
-a file's contents.
+allowed values, read-only, meaning) and checks every value with
+:func:`quad_msgs_util.parameter_table.check_value` twice: the overrides given at start-up
+before anything is declared (so a bad value is a one-line error naming the parameter, never
+rclpy's exception text), and each run-time change in the on-set callback (a rejected value
+keeps the old one). tests/test_parameter_tables.py checks the README table and
+config/plant.yaml against it.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-import math
-from typing import Any, Optional
-
+from quad_msgs_util.parameter_table import (by_name, check_value,  # noqa: F401 - re-exported
+                                            ParameterSpec)
 from quad_plant.simulation import MODES
-from quad_plant.supervisor import FAILSAFES, MAX_QUOTED, SOURCE_POLICIES, TIME_MODES
-
-
-@dataclass(frozen=True)
-class ParameterSpec:
-    """One parameter: its default fixes the type; range or choices bound the value."""
-
-    name: str
-    default: Any
-    description: str
-    read_only: bool = False
-    low: Optional[float] = None
-    high: Optional[float] = None
-    choices: tuple[str, ...] = ()
-    length: Optional[int] = None  # arrays: exact number of entries
-
-    @property
-    def type_name(self) -> str:
-        """ROS parameter type name of the default (BOOL, INTEGER, DOUBLE, STRING, ...)."""
-        return _type_name(self.default)
-
+from quad_plant.supervisor import FAILSAFES, SOURCE_POLICIES, TIME_MODES
 
 PLANT_PARAMETERS = (
     ParameterSpec('vehicle_file', '', 'vehicle YAML; empty = share/quad_plant/config/os4.yaml',
@@ -86,53 +65,5 @@ RCLPY_PARAMETERS = (
     ParameterSpec('start_type_description_service', True, 'type description service',
                   read_only=True),
 )
-SPECS = {spec.name: spec for spec in PLANT_PARAMETERS}
-CHECKED = {spec.name: spec for spec in PLANT_PARAMETERS + RCLPY_PARAMETERS}
-
-
-def _type_name(value: Any) -> str:
-    if isinstance(value, bool):
-        return 'BOOL'
-    if isinstance(value, int):
-        return 'INTEGER'
-    if isinstance(value, float):
-        return 'DOUBLE'
-    if isinstance(value, str):
-        return 'STRING'
-    if isinstance(value, bytes):
-        return 'BYTE_ARRAY'
-    if isinstance(value, (list, tuple)) or hasattr(value, 'typecode'):
-        items = list(value)
-        if not items:
-            return 'ARRAY'
-        kinds = {_type_name(v) for v in items}
-        return f'{kinds.pop()}_ARRAY' if len(kinds) == 1 else 'MIXED_ARRAY'
-    return 'NOT_SET' if value is None else type(value).__name__
-
-
-def _shown(value: Any) -> str:
-    if hasattr(value, 'typecode'):  # array.array from rclpy
-        value = list(value)
-    text = repr(value)
-    return text if len(text) <= MAX_QUOTED else f'{text[:MAX_QUOTED]}...'
-
-
-def check_value(spec: ParameterSpec, value: Any) -> Optional[str]:
-    """Return why ``value`` is not allowed for ``spec`` (one line naming it), or None."""
-    head = f'parameter {spec.name} = {_shown(value)}'
-    given, wanted = _type_name(value), spec.type_name
-    if given != wanted:
-        hint = f' (write {value}.0)' if (given, wanted) == ('INTEGER', 'DOUBLE') else ''
-        return f'{head}: is {given}, must be {wanted}{hint}'
-    if wanted in ('DOUBLE', 'INTEGER'):
-        if not math.isfinite(value):
-            return f'{head}: must be a finite number'
-        if spec.low is not None and not spec.low <= value <= spec.high:
-            return f'{head}: out of range [{spec.low}, {spec.high}]'
-    if spec.choices and value not in spec.choices:
-        return f'{head}: must be one of {", ".join(spec.choices)}'
-    if spec.length is not None:
-        items = list(value)
-        if len(items) != spec.length or not all(math.isfinite(v) for v in items):
-            return f'{head}: must be {spec.length} finite numbers'
-    return None
+SPECS = by_name(PLANT_PARAMETERS)
+CHECKED = by_name(PLANT_PARAMETERS + RCLPY_PARAMETERS)

@@ -37,7 +37,7 @@ from __future__ import annotations
 import math
 from typing import Any, Mapping, Optional
 
-from quad_control.laws.parameters import defaults, ParameterSpec, validated
+from quad_control.laws.parameters import defaults, gain, validated
 from quad_control.reference import AttitudeReference
 from quad_control.state import AttitudeState
 from quad_plant.attitude import (quaternion_from_euler, rotation_matrix,
@@ -49,14 +49,14 @@ Matrix = tuple[tuple[float, float, float], tuple[float, float, float],
 Vector = tuple[float, float, float]
 
 PARAMETERS = (
-    ParameterSpec('geometric.k_r', float, 20.0, 0.01, 1000.0, '1/s^2',
-                  'attitude gain k_R: angular acceleration per unit of e_R (the matrix '
-                  'gain is k_R J)'),
-    ParameterSpec('geometric.k_omega', float, 10.0, 0.01, 200.0, '1/s',
-                  'angular velocity gain k_Omega (the matrix gain is k_Omega J)'),
-    ParameterSpec('geometric.antipodal_floor', float, 0.5, 0.0, 1.0, '',
-                  'least norm of e_R used beyond 90 degrees of error, so that a 180 degree error '
-                  '(upside down) is left; 0 = Lee verbatim'),
+    gain('geometric.k_r', 20.0, 0.01, 1000.0, '1/s^2',
+         'attitude gain k_R: angular acceleration per unit of e_R (the matrix '
+         'gain is k_R J)'),
+    gain('geometric.k_omega', 10.0, 0.01, 200.0, '1/s',
+         'angular velocity gain k_Omega (the matrix gain is k_Omega J)'),
+    gain('geometric.antipodal_floor', 0.5, 0.0, 1.0, '',
+         'least norm of e_R used beyond 90 degrees of error, so that a 180 degree error '
+         '(upside down) is left; 0 = Lee verbatim'),
 )
 
 

@@ -29,7 +29,7 @@ from __future__ import annotations
 from typing import Any, Mapping, Optional
 
 import numpy as np
-from quad_control.laws.parameters import AXES, defaults, ParameterSpec, per_axis, validated
+from quad_control.laws.parameters import AXES, defaults, gain, per_axis, validated
 from quad_control.reference import AttitudeReference
 from quad_control.state import AttitudeState
 from quad_plant.attitude import wrap_angle
@@ -40,12 +40,12 @@ _DEFAULTS = {  # (q_angle [1/rad^2], q_rate [1/(rad/s)^2], r_torque [1/(N m)^2])
 
 PARAMETERS = tuple(
     spec for axis in AXES for spec in (
-        ParameterSpec(f'lqr.{axis}_q_angle', float, _DEFAULTS[axis][0], 1e-9, 1e9, '1/rad^2',
-                      f'state weight on the {axis} angle error'),
-        ParameterSpec(f'lqr.{axis}_q_rate', float, _DEFAULTS[axis][1], 0.0, 1e9,
-                      '1/(rad/s)^2', f'state weight on the {axis} rate error'),
-        ParameterSpec(f'lqr.{axis}_r_torque', float, _DEFAULTS[axis][2], 1e-9, 1e12,
-                      '1/(N m)^2', f'input weight on the {axis} torque'),
+        gain(f'lqr.{axis}_q_angle', _DEFAULTS[axis][0], 1e-9, 1e9, '1/rad^2',
+             f'state weight on the {axis} angle error'),
+        gain(f'lqr.{axis}_q_rate', _DEFAULTS[axis][1], 0.0, 1e9,
+             '1/(rad/s)^2', f'state weight on the {axis} rate error'),
+        gain(f'lqr.{axis}_r_torque', _DEFAULTS[axis][2], 1e-9, 1e12,
+             '1/(N m)^2', f'input weight on the {axis} torque'),
     ))
 
 

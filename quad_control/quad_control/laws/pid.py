@@ -31,7 +31,8 @@ from __future__ import annotations
 import math
 from typing import Any, Mapping, Optional
 
-from quad_control.laws.parameters import AXES, defaults, ParameterSpec, per_axis, validated
+from quad_control.laws.parameters import (AXES, defaults, gain, ParameterSpec, per_axis,
+                                          validated)
 from quad_control.reference import AttitudeReference
 from quad_control.state import AttitudeState
 from quad_plant.attitude import wrap_angle
@@ -50,26 +51,26 @@ _DEFAULTS = {  # angle_p, rate_p, rate_i, rate_d, max_rate, integrator_limit, to
 def _axis_specs(axis: str) -> tuple[ParameterSpec, ...]:
     kp, rp, ri, rd, max_rate, i_limit, t_limit = _DEFAULTS[axis]
     return (
-        ParameterSpec(f'pid.{axis}_angle_p', float, kp, 0.0, 100.0, '1/s',
-                      f'{axis} angle loop: rate setpoint per rad of angle error'),
-        ParameterSpec(f'pid.{axis}_rate_p', float, rp, 0.0, 10.0, 'N m s/rad',
-                      f'{axis} rate loop proportional gain'),
-        ParameterSpec(f'pid.{axis}_rate_i', float, ri, 0.0, 100.0, 'N m/rad',
-                      f'{axis} rate loop integral gain'),
-        ParameterSpec(f'pid.{axis}_rate_d', float, rd, 0.0, 1.0, 'N m s^2/rad',
-                      f'{axis} rate loop derivative gain (on the measured rate)'),
-        ParameterSpec(f'pid.{axis}_max_rate', float, max_rate, 0.01, 50.0, 'rad/s',
-                      f'{axis} rate setpoint limit'),
-        ParameterSpec(f'pid.{axis}_integrator_limit', float, i_limit, 0.0, 10.0, 'N m',
-                      f'{axis} integrator clamp'),
-        ParameterSpec(f'pid.{axis}_torque_limit', float, t_limit, 1e-6, 10.0, 'N m',
-                      f'{axis} output torque limit'),
+        gain(f'pid.{axis}_angle_p', kp, 0.0, 100.0, '1/s',
+             f'{axis} angle loop: rate setpoint per rad of angle error'),
+        gain(f'pid.{axis}_rate_p', rp, 0.0, 10.0, 'N m s/rad',
+             f'{axis} rate loop proportional gain'),
+        gain(f'pid.{axis}_rate_i', ri, 0.0, 100.0, 'N m/rad',
+             f'{axis} rate loop integral gain'),
+        gain(f'pid.{axis}_rate_d', rd, 0.0, 1.0, 'N m s^2/rad',
+             f'{axis} rate loop derivative gain (on the measured rate)'),
+        gain(f'pid.{axis}_max_rate', max_rate, 0.01, 50.0, 'rad/s',
+             f'{axis} rate setpoint limit'),
+        gain(f'pid.{axis}_integrator_limit', i_limit, 0.0, 10.0, 'N m',
+             f'{axis} integrator clamp'),
+        gain(f'pid.{axis}_torque_limit', t_limit, 1e-6, 10.0, 'N m',
+             f'{axis} output torque limit'),
     )
 
 
 PARAMETERS = tuple(spec for axis in AXES for spec in _axis_specs(axis)) + (
-    ParameterSpec('pid.derivative_cutoff', float, 20.0, 0.1, 1000.0, 'Hz',
-                  'cut-off of the first-order low-pass on the rate derivative'),
+    gain('pid.derivative_cutoff', 20.0, 0.1, 1000.0, 'Hz',
+         'cut-off of the first-order low-pass on the rate derivative'),
 )
 
 

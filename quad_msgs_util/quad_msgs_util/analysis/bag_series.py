@@ -19,13 +19,11 @@ from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 from quad_msgs_util.analysis.cdr_columns import decode_columns, paths_like
+from quad_msgs_util.interface import AXIS_NAMES as AXES, MESSAGE_TYPES, ROTOR_NAMES as ROTORS
 from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.rosbag2 import ReaderError
 from rosbags.serde import SerdeError
 from rosbags.typesys import get_typestore, Stores
-
-AXES = ('roll', 'pitch', 'yaw')
-ROTORS = ('rotor_1', 'rotor_2', 'rotor_3', 'rotor_4')
 
 
 class BagReadError(Exception):
@@ -167,27 +165,25 @@ def joint_state_data(cols: Cols, n: int) -> dict[str, np.ndarray]:
 Extractor = Callable[[Cols, int], dict[str, np.ndarray]]
 JOINT_PATHS = ['header.stamp', 'name', 'position', 'velocity', 'effort']
 
+# topic key -> (decoded path prefixes, extractor); the message types are the interface table's
+_READ: dict[str, tuple[list[str], Extractor]] = {
+    'imu': (['header.stamp', 'orientation', 'angular_velocity', 'linear_acceleration'], _imu),
+    'attitude': (['header.stamp', 'vector'], _vector3),
+    'rotor_speeds': (JOINT_PATHS, joint_state_data),
+    'odom': (['header.stamp', 'pose.pose', 'twist.twist'], _odom),
+    '/clock': (['clock'], _clock),
+    'motor_command': (JOINT_PATHS, joint_state_data),
+    'attitude_setpoint': (['header.stamp', 'vector'], _vector3),
+    'attitude_reference': (['header.stamp', 'vector'], _vector3),
+    'control_effort': (['header.stamp', 'wrench'], _wrench),
+    'lyapunov': (['header.stamp', 'vector'], _vector3),
+    'lyapunov_rate': (['header.stamp', 'vector'], _vector3),
+}
 # topic key -> (message type, decoded path prefixes, extractor)
 TOPICS: dict[str, tuple[str, list[str], Extractor]] = {
-    'imu': ('sensor_msgs/msg/Imu',
-            ['header.stamp', 'orientation', 'angular_velocity', 'linear_acceleration'], _imu),
-    'attitude': ('geometry_msgs/msg/Vector3Stamped', ['header.stamp', 'vector'], _vector3),
-    'rotor_speeds': ('sensor_msgs/msg/JointState', JOINT_PATHS, joint_state_data),
-    'odom': ('nav_msgs/msg/Odometry', ['header.stamp', 'pose.pose', 'twist.twist'], _odom),
-    '/clock': ('rosgraph_msgs/msg/Clock', ['clock'], _clock),
-    'motor_command': ('sensor_msgs/msg/JointState', JOINT_PATHS, joint_state_data),
-    'attitude_setpoint': ('geometry_msgs/msg/Vector3Stamped', ['header.stamp', 'vector'],
-                          _vector3),
-    'attitude_reference': ('geometry_msgs/msg/Vector3Stamped', ['header.stamp', 'vector'],
-                           _vector3),
-    'control_effort': ('geometry_msgs/msg/WrenchStamped', ['header.stamp', 'wrench'], _wrench),
-    'lyapunov': ('geometry_msgs/msg/Vector3Stamped', ['header.stamp', 'vector'], _vector3),
-    'lyapunov_rate': ('geometry_msgs/msg/Vector3Stamped', ['header.stamp', 'vector'], _vector3),
-}
-SPECIAL = {
-    'attitude_trajectory': 'trajectory_msgs/msg/JointTrajectory',
-    '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
-}
+    key: (MESSAGE_TYPES[key], paths, extractor) for key, (paths, extractor) in _READ.items()}
+# topics read whole (not as columns): the trajectory's points, the diagnostics' statuses
+SPECIAL = {key: MESSAGE_TYPES[key] for key in ('attitude_trajectory', '/diagnostics')}
 ALL_KEYS = [*TOPICS, *SPECIAL]
 
 
