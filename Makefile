@@ -13,7 +13,7 @@ PYTEST_ARGS ?=
 help:
 	@echo "make setup      create .venv (pinned by constraints.txt) and colcon-build the packages"
 	@echo "make demo       setup, then tools/demo.sh (paper scenarios into out/)"
-	@echo "make test       setup, then pytest over tests/ (PYTEST_ARGS='-m integration' etc.)"
+	@echo "make test       setup, then pytest over tests/ and quad_msgs_util/test/ (PYTEST_ARGS='-m integration' etc.)"
 	@echo "make lint       setup, then ament_flake8 and ament_pep257 over $(LINT_PATHS)"
 	@echo "make bench      setup with requirements/bench.txt, then tests/benchmarks/run_all.py"
 	@echo "make clean      remove build/ install/ log/ out/ and caches (keeps .venv)"
@@ -28,7 +28,7 @@ demo: setup
 # pytest exits 5 when it collected no test: that, like any non-zero code, fails the target.
 # On success nothing is printed after pytest's own summary line.
 test: setup
-	@$(ENV) && rc=0 && python -m pytest -ra $(PYTEST_ARGS) tests || rc=$$?; \
+	@$(ENV) && rc=0 && python -m pytest -ra $(PYTEST_ARGS) tests quad_msgs_util/test || rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests (exit 5): failing" >&2; fi; \
 	if [ $$rc -ne 0 ]; then echo "make test: pytest exit code $$rc" >&2; fi; exit $$rc
 
