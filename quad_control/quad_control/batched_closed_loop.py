@@ -75,11 +75,12 @@ class BatchedClosedLoop:
         angles = euler_from_quaternions(plant.state[0:4])
         rates = plant.state[4:7]
         reference, reference_rates = self.reference.sample(t)
-        torque = self.law.torques(angles, rates, reference, reference_rates)
+        cosines = (np.cos(angles[0]), np.cos(angles[1]))
+        torque = self.law.torques(angles, rates, reference, reference_rates, cosines)
         arm = self.arm
         u1, u2, u3 = torque[0] / arm, torque[1] / arm, -torque[2]
         if self.tilt_compensation:
-            tilt = np.cos(angles[0]) * np.cos(angles[1])
+            tilt = cosines[0] * cosines[1]
             thrust = self.weight / np.maximum(tilt, self.min_tilt_cosine)
         else:
             thrust = self.weight

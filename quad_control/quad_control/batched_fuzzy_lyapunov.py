@@ -90,7 +90,7 @@ class BatchedFuzzyLyapunovLaw:
                          for k, axis in enumerate(AXES)])
 
     def torques(self, angles: Sequence[np.ndarray], rates: np.ndarray, reference: np.ndarray,
-                reference_rates: np.ndarray) -> np.ndarray:
+                reference_rates: np.ndarray, cosines: Optional[tuple] = None) -> np.ndarray:
         """Return tau = (l U1, l U2, -U3) [N m], shape (3, N)."""
         u = self.inputs(angles, rates, reference, reference_rates)
         return np.stack([self.arm * u[0], self.arm * u[1], -u[2]])

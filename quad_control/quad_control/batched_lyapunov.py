@@ -9,7 +9,7 @@ and tan (numpy's vs libm's: see docs/BATCHED.md for when they round alike).
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from typing import Optional, Sequence
 
 import numpy as np
 
@@ -51,13 +51,18 @@ class BatchedLyapunovLaw:
         return roll - reference[0], pitch - reference[1], wrap_angles(yaw - reference[2])
 
     def torques(self, angles: Sequence[np.ndarray], rates: np.ndarray, reference: np.ndarray,
-                reference_rates: np.ndarray) -> np.ndarray:
-        """Return tau [N m], shape (3, N), as LyapunovLaw does; reference rates unused."""
+                reference_rates: np.ndarray,
+                cosines: Optional[tuple[np.ndarray, np.ndarray]] = None) -> np.ndarray:
+        """
+        Return tau [N m], shape (3, N), as LyapunovLaw does; reference rates unused.
+
+        ``cosines``: cos(roll), cos(pitch) when the caller has them (the thrust needs them too).
+        """
         ex, ey, ez = self.errors(angles, reference)
         gx, gy, gz = self.kx * ex, self.ky * ey, self.kz * ez
         roll, pitch = angles[0], angles[1]
-        sr, cr = np.sin(roll), np.cos(roll)
-        cp, tp = np.cos(pitch), np.tan(pitch)
+        cr, cp = cosines if cosines is not None else (np.cos(roll), np.cos(pitch))
+        sr, tp = np.sin(roll), np.tan(pitch)
         wy = sr * tp * gx + cr * gy + sr / cp * gz
         wz = cr * tp * gx - sr * gy + cr / cp * gz
         p, q, r = rates[0], rates[1], rates[2]

@@ -365,9 +365,15 @@ class BatchedSimulation:
             k2 *= sixth
             state = x + k2
             rotors = state[7:11]
-            rotors[rotors < 0.0] = 0.0
-            qx, qy, qz, qw = state[0], state[1], state[2], state[3]
-            norm = np.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+            # if w < 0.0: w = 0.0 (np.maximum keeps -0.0 and NaN as that test does)
+            np.maximum(rotors, 0.0, out=rotors)
+            # normalized_quaternion: x / sqrt(x*x + y*y + z*z + w*w), ...
+            norm, t1 = self._t2, self._t1
+            np.multiply(state[0], state[0], out=norm)
+            for row in (1, 2, 3):
+                np.multiply(state[row], state[row], out=t1)
+                norm += t1
+            np.sqrt(norm, out=norm)
             state[0:4] /= norm
             self.state = state
             self.steps += 1
