@@ -18,15 +18,14 @@ Every fault is injected with explicit times, so nothing here sleeps or depends o
   replacement of a crashed controller that DDS still lists (issue #12 item 7);
 - every string that reaches /diagnostics or the log is capped (issue #12 item 9: a 1 MB joint
   name made a 1,000,121-character ``last_error``);
-- the parameter table: every check, the README table and config/plant.yaml agree with it.
+- the parameter table: every check (the README table and config/plant.yaml: in
+  tests/test_parameter_tables.py).
 """
 
 from __future__ import annotations
 
 import math
 import os
-from pathlib import Path
-import re
 from typing import Any
 
 from hypothesis import given, settings, strategies as st
@@ -35,7 +34,6 @@ from quad_plant.plant_parameters import check_value, PLANT_PARAMETERS, SPECS
 from quad_plant.supervisor import (cap_text, COMMAND_ERRORS, command_voltages, ERROR, MAX_ECHO,
                                    OK, PlantSupervisor, SupervisorSettings, WARN)
 
-ROOT = Path(__file__).resolve().parents[1]
 ROTORS = ('rotor_1', 'rotor_2', 'rotor_3', 'rotor_4')
 V_MIN, V_MAX, HOVER = 0.0, 12.0, 5.888
 NS = 1_000_000_000
@@ -361,27 +359,6 @@ def test_parameter_checks() -> None:
         assert check_value(SPECS[name], value) == reason
     long = check_value(SPECS['vehicle_file'], ['a' * 10_000])
     assert long is not None and len(long) < 200
-
-
-def test_readme_and_config_follow_the_parameter_table() -> None:
-    readme = (ROOT / 'README.md').read_text()
-    section = readme.split('### plant_node parameters', 1)[1].split('\n### ', 1)[0]
-    rows = re.findall(r'^\| ([^|]+) \|', section, re.MULTILINE)
-    documented = {name for row in rows for name in re.findall(r'`([a-z_]+)`', row)}
-    documented |= {f'disturbance{name}' for name in documented if name.startswith('_')}
-    assert set(SPECS) <= documented, f'not in the README table: {set(SPECS) - documented}'
-    config = (ROOT / 'quad_plant' / 'config' / 'plant.yaml').read_text()
-    for name, value in re.findall(r'^    ([a-z_]+): *([^#\n]*?) *(?:#.*)?$', config,
-                                  re.MULTILINE):
-        assert name in SPECS, name
-        spec = SPECS[name]
-        parsed: Any = value.strip('"')
-        if spec.type_name == 'DOUBLE':
-            parsed = float(value)
-        elif spec.type_name == 'DOUBLE_ARRAY':
-            parsed = [float(v) for v in value.strip('[]').split(',')]
-        assert check_value(spec, parsed) is None, (name, value)
-        assert parsed == spec.default, f'plant.yaml {name} = {value}, table {spec.default}'
 
 
 def test_the_supervision_imports_no_ros() -> None:
