@@ -6,7 +6,7 @@ The interface table (quad_msgs_util.interface) is the one source: docs and users
 - its users take it from there: the rclpy profiles, the bag reader's types, the scenario
   bag's topics, the in-process bag's types, the axis and rotor names everywhere;
 - the topics the Foxglove and PlotJuggler layouts plot are topics of the table;
-- it imports no ROS.
+- it, the parameter tables and the plant supervision import no ROS.
 """
 
 from __future__ import annotations
@@ -145,10 +145,14 @@ def test_layouts_plot_topics_of_the_table() -> None:
     assert plotjuggler and plotjuggler <= table
 
 
-def test_the_table_imports_no_ros() -> None:
-    code = ('import sys, quad_msgs_util.interface, quad_msgs_util.parameter_table; '
+def test_the_tables_import_no_ros() -> None:
+    """Pure modules: the tables, their checks and the supervision load no rclpy, no messages."""
+    modules = ('quad_msgs_util.interface', 'quad_msgs_util.parameter_table',
+               'quad_plant.supervisor', 'quad_plant.plant_parameters',
+               'quad_control.controller_parameters', 'quad_control.laws.parameters')
+    code = (f'import sys, {", ".join(modules)}; '
             "print(sorted(m for m in sys.modules if m.split('.')[0] in "
-            "('rclpy', 'rcl_interfaces', 'sensor_msgs', 'geometry_msgs')))")
+            "('rclpy', 'rcl_interfaces', 'sensor_msgs', 'geometry_msgs', 'diagnostic_msgs')))")
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          check=True).stdout.strip()
     assert out == '[]'

@@ -359,15 +359,3 @@ def test_parameter_checks() -> None:
         assert check_value(SPECS[name], value) == reason
     long = check_value(SPECS['vehicle_file'], ['a' * 10_000])
     assert long is not None and len(long) < 200
-
-
-def test_the_supervision_imports_no_ros() -> None:
-    """Pure modules: importing them loads no rclpy and no message package."""
-    import subprocess
-    import sys
-    code = ('import sys, quad_plant.supervisor, quad_plant.plant_parameters; '
-            "print(sorted(m for m in sys.modules if m.split('.')[0] in "
-            "('rclpy', 'sensor_msgs', 'diagnostic_msgs', 'rcl_interfaces')))")
-    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
-                         check=True).stdout.strip()
-    assert out == '[]'
