@@ -25,6 +25,7 @@ from quad_control.attitude_controller import AttitudeController
 from quad_control.batched_closed_loop import BatchedClosedLoop, closed_loop_from_scenarios
 from quad_control.batched_fuzzy_lyapunov import (BatchedFuzzyLyapunovLaw,
                                                  scaled_controller_systems)
+from quad_control.batched_lqr import BatchedLqrLaw
 from quad_control.batched_lyapunov import BatchedLyapunovLaw
 from quad_control.batched_mixer import BatchedMixer
 from quad_control.batched_reference import BatchedReference
@@ -141,22 +142,27 @@ def test_mixer_is_bit_identical_to_the_scalar_mixer_inside_and_beyond_the_limits
 def test_fuzzy_system_gives_the_scalar_exact_centroid_with_per_vehicle_scales(axis, erfc):
     rng = np.random.default_rng(3)
     template = SYSTEMS[axis]
-    n = 200
-    scales_in = np.where(rng.random((2, n)) < 0.3, 1.0, rng.uniform(0.5, 2.0, (2, n)))
-    scales_out = np.where(rng.random(n) < 0.3, 1.0, rng.uniform(0.5, 2.0, n))
+    n = 400
+    # 12 scale combinations (one scalar system each), the first unscaled
+    combos = np.vstack([np.ones(3), rng.uniform(0.5, 2.0, (11, 3))])
+    which = rng.integers(0, len(combos), n)
+    scales_in, scales_out = combos[which, :2].T, combos[which, 2]
     e = rng.normal(0.0, 0.3, n) * rng.choice([0.01, 1.0, 5.0], n)
     e_dot = rng.normal(0.0, 0.3, n) * rng.choice([0.0, 0.01, 1.0, 5.0], n)
     batch = BatchedFuzzySystem(template, n, scales_in, scales_out, erfc)
     got, fired = batch.evaluate_detailed(e, e_dot)
     span = template.output_range[1] - template.output_range[0]
+    systems = [scaled_fuzzy_system(template, c[:2], c[2]) for c in combos]
     worst = 0.0
     for k in range(n):
-        system = scaled_fuzzy_system(template, scales_in[:, k], scales_out[k])
-        want, want_fired = system.evaluate_detailed(float(e[k]), float(e_dot[k]))
+        want, want_fired = systems[which[k]].evaluate_detailed(float(e[k]), float(e_dot[k]))
         assert bool(fired[k]) == want_fired
-        worst = max(worst, abs(got[k] - want) / (span * scales_out[k]))
+        gap = abs(got[k] - want)
+        if which[k] == 0 and erfc == 'libm':
+            assert gap <= 1e-16 * span, (k, got[k], want)  # unscaled: the scalar's operations
+        worst = max(worst, gap / (span * scales_out[k]))
     assert worst < 1e-12, worst
-    assert (~fired).sum() > 3 and fired.sum() > 100  # e_dot = 0: no rule fires
+    assert (~fired).sum() > 5 and fired.sum() > 200  # e_dot = 0: no rule fires
 
 
 def test_fuzzy_scales_are_validated():
@@ -172,7 +178,8 @@ def scalar_run(plant_vehicle, controller_vehicle, law, attitude, rates, setpoint
     """Run the scalar loop of one vehicle: angles (K, 3) and voltages (K, 4)."""
     sim = Simulation(plant_vehicle, 'attitude', 1e-3, attitude, rates)
     sim.disturbances = DisturbanceSchedule(pulses)
-    controller = AttitudeController(controller_vehicle, law, gains)
+    controller = AttitudeController(controller_vehicle, law, gains,
+                                    law_parameters=scales if law == 'lqr' else None)
     if law == 'fuzzy':
         controller.laws['fuzzy'] = FuzzyLyapunovLaw(
             controller_vehicle, systems=scaled_controller_systems(SYSTEMS, scales))
@@ -233,6 +240,8 @@ def batched_run(law: str, cases: list[dict], duration: float, erfc: str = 'scipy
                                  [c['trajectory'] for c in cases])
     if law == 'lyapunov':
         batch_law = BatchedLyapunovLaw(controllers, [c['gains'] for c in cases])
+    elif law == 'lqr':
+        batch_law = BatchedLqrLaw(controllers, [c['scales'] for c in cases])
     else:
         batch_law = BatchedFuzzyLyapunovLaw(controllers, SYSTEMS, [c['scales'] for c in cases],
                                             erfc)
@@ -263,6 +272,18 @@ def test_lyapunov_closed_loop_agrees_with_the_scalar_loop_to_1e_9_rad():
 def test_fuzzy_closed_loop_agrees_with_the_scalar_loop_to_1e_9_rad():
     cases = paper_cases('fuzzy') + random_cases('fuzzy', 5, 12)
     gaps = compare('fuzzy', cases, 2.0)
+    assert max(gaps) < 1e-9, gaps
+
+
+def test_lqr_closed_loop_agrees_with_the_scalar_loop_to_1e_9_rad():
+    """LQR with own weights per vehicle ('scales' carries its lqr.* parameters here)."""
+    cases = random_cases('lyapunov', 4, 13)
+    rng = np.random.default_rng(13)
+    for k, case in enumerate(cases):
+        case['scales'] = ({'lqr.roll_q_angle': float(rng.uniform(0.5, 2.0)),
+                           'lqr.yaw_r_torque': float(rng.uniform(200.0, 800.0))}
+                          if k % 2 else None)
+    gaps = compare('lqr', cases, 2.0)
     assert max(gaps) < 1e-9, gaps
 
 

@@ -9,7 +9,7 @@ is a different file for the two), gains or fuzzy scales, initial attitude and ra
 reference and torque pulses; the clock, physics step and control period are common.
 
 Agreement with the scalar loop and speed: docs/BATCHED.md. Not covered: switching laws at
-run time (no cross-fade), the PID, LQR and geometric laws, the realism models.
+run time (no cross-fade), the PID and geometric laws, the realism models.
 """
 
 from __future__ import annotations
@@ -21,13 +21,16 @@ from typing import Any, Optional, Sequence, Union
 import numpy as np
 
 from quad_control.batched_fuzzy_lyapunov import BatchedFuzzyLyapunovLaw
+from quad_control.batched_lqr import BatchedLqrLaw
 from quad_control.batched_lyapunov import BatchedLyapunovLaw
 from quad_control.batched_mixer import BatchedMixer
 from quad_control.batched_reference import BatchedReference
 from quad_plant.batched_dynamics import BatchedSimulation, euler_from_quaternions
 from quad_plant.vehicle import VehicleParameters
 
-BatchedLaw = Union[BatchedLyapunovLaw, BatchedFuzzyLyapunovLaw]
+BatchedLaw = Union[BatchedLyapunovLaw, BatchedFuzzyLyapunovLaw, BatchedLqrLaw]
+#: The laws the batched core has (the others of attitude_controller.LAWS are not batched).
+BATCHED_LAWS = ('lyapunov', 'fuzzy', 'lqr')
 #: What :meth:`BatchedClosedLoop.run` can record, one (K, rows, N) array each (K updates).
 RECORDS = ('angles', 'rates', 'reference', 'reference_rates', 'torque', 'voltages',
            'saturated', 'rotor_speeds')
@@ -146,8 +149,9 @@ def closed_loop_from_scenarios(scenarios: Sequence[Any],
                 raise ValueError(f'scenarios[{k}] ({s.name}): {key} = {getattr(s, key)!r}: '
                                  f'must equal that of scenarios[0] ({getattr(first, key)!r}) '
                                  'in one batch')
-    if first.controller not in ('lyapunov', 'fuzzy'):
-        raise ValueError(f'controller = {first.controller!r}: batched laws: lyapunov, fuzzy')
+    if first.controller not in BATCHED_LAWS:
+        raise ValueError(f'controller = {first.controller!r}: batched laws: '
+                         f'{", ".join(BATCHED_LAWS)}')
     cache: dict[str, VehicleParameters] = {}
 
     def vehicle(path: str) -> VehicleParameters:
@@ -178,6 +182,9 @@ def closed_loop_from_scenarios(scenarios: Sequence[Any],
     reference = BatchedReference(setpoints, [trajectory(s) for s in scenarios])
     if first.controller == 'lyapunov':
         law: BatchedLaw = BatchedLyapunovLaw(controllers, [s.gains for s in scenarios])
+    elif first.controller == 'lqr':
+        law = BatchedLqrLaw(controllers, [{k: v for k, v in s.law_parameters.items()
+                                           if k.startswith('lqr.')} for s in scenarios])
     else:
         from quad_control.fuzzy import default_fuzzy_file, load_fuzzy_controller_file
         systems = load_fuzzy_controller_file(first.fuzzy_file or default_fuzzy_file())
