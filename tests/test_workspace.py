@@ -82,9 +82,11 @@ def test_share_files_installed(ros_env):
         src = os.path.join(REPO_ROOT, pkg)
         wanted = ['LICENSE', 'CHANGELOG.rst']
         # Every data directory of the package (config/, launch/, layouts/, ...): all but the
-        # Python package itself, resource/ (the ament index marker) and test/.
+        # Python package itself, resource/ (the ament index marker), test/ and hidden ones
+        # (.pytest_cache of a pytest run in the package).
         data_dirs = [d for d in os.listdir(src) if os.path.isdir(os.path.join(src, d))
-                     and d not in (pkg, 'resource', 'test', '__pycache__')]
+                     and d not in (pkg, 'resource', 'test', '__pycache__')
+                     and not d.startswith('.')]
         for directory in data_dirs:
             wanted += [os.path.relpath(path, src) for path in
                        glob.glob(os.path.join(src, directory, '**', '*'), recursive=True)
