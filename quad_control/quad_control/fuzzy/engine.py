@@ -20,13 +20,20 @@ the system description ends up in the code; memberships are inlined with the sam
 operations as their closures), and the centroid into precomputed per-subset closures (see
 :mod:`quad_control.fuzzy.centroid`). ``evaluate`` and ``evaluate_detailed`` are these compiled
 functions, bound per instance.
+
+Firing strengths (for diagnostics, never in the default hot path): ``rule_strengths(*inputs)``
+returns every rule's strength (rule order of ``rules``) from the fuzzification and rule stage
+alone, without the centroid. ``record_strengths(True)`` swaps ``evaluate`` and
+``evaluate_detailed`` for generated variants that also keep the strengths of each call in
+``last_strengths`` (same float operations, so the outputs are bit-identical; the cost is one
+tuple per call); ``record_strengths(False)`` restores the plain functions.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 import math
-from typing import Callable, Mapping, Sequence
+from typing import Callable, Mapping, Optional, Sequence
 
 from quad_control.fuzzy.centroid import ExactCentroid
 from quad_control.fuzzy.errors import FuzzySystemError
@@ -79,8 +86,11 @@ class FuzzySystem:
         self.output_set_names: tuple[str, ...] = tuple(output.sets)
         self._check()
         self.centroid = ExactCentroid(list(output.sets.values()), lo, hi)
-        (self.evaluate, self.evaluate_detailed,
-         self._levels) = self._compile()  # type: ignore[method-assign]
+        self._last: list[Optional[tuple[float, ...]]] = [None]
+        (self.evaluate, self.evaluate_detailed, self._levels, self.rule_strengths,
+         self._recording) = self._compile()  # type: ignore[method-assign]
+        self._plain = (self.evaluate, self.evaluate_detailed)
+        self.recording = False
 
     # The two methods below document the interface; __init__ replaces them per instance by
     # the compiled functions with the same signature and semantics.
@@ -96,6 +106,23 @@ class FuzzySystem:
         area underflows to 0.
         """
         raise NotImplementedError  # replaced in __init__
+
+    def rule_strengths(self, *inputs: float) -> tuple[float, ...]:
+        """Return the firing strength of every rule (order of ``rules``), without a centroid."""
+        raise NotImplementedError  # replaced in __init__
+
+    def record_strengths(self, on: bool = True) -> None:
+        """Keep (or stop keeping) each evaluation's rule strengths in ``last_strengths``."""
+        self.evaluate, self.evaluate_detailed = (  # type: ignore[method-assign]
+            self._recording if on else self._plain)
+        self.recording = bool(on)
+        if not on:
+            self._last[0] = None
+
+    @property
+    def last_strengths(self) -> Optional[tuple[float, ...]]:
+        """Rule strengths of the last evaluation while recording, else None."""
+        return self._last[0]
 
     def clip_levels(self, *inputs: float) -> dict[str, float]:
         """Clip level (max rule strength) of every output set, for diagnostics and plots."""
@@ -148,12 +175,13 @@ class FuzzySystem:
                                        "'and' or 'or'")
 
     def _compile(self) -> tuple[Callable[..., float], Callable[..., tuple[float, bool]],
-                                Callable[..., tuple[float, ...]]]:
+                                Callable[..., tuple[float, ...]], Callable[..., tuple[float, ...]],
+                                tuple[Callable[..., float], Callable[..., tuple[float, bool]]]]:
         """Generate the hot path from indices; see the module docstring."""
         lo, hi = self.output_range
         ns: dict[str, object] = {'MID': 0.5 * (lo + hi), 'OUT_LO': lo, 'OUT_HI': hi,
                                  'TERMS': self.centroid.terms, 'TABLE': self.centroid.table,
-                                 'min': min, 'max': max, 'exp': math.exp}
+                                 'min': min, 'max': max, 'exp': math.exp, 'LAST': self._last}
         args = ', '.join(f'x{i}' for i in range(len(self.inputs)))
         body: list[str] = []
         for i, (ilo, ihi) in enumerate(self.input_ranges):
@@ -202,6 +230,8 @@ class FuzzySystem:
                  'return MID@NOFIRE@']
         head = '\n'.join('    ' + line for line in body)
         cut = head.index('    mask = ')
+        strengths_tuple = '(' + ''.join(f'r{r}, ' for r in range(len(self.rules))) + ')'
+        recorded = head[:cut] + f'    LAST[0] = {strengths_tuple}\n' + head[cut:]
         source = '\n'.join([
             f'def evaluate({args}):',
             head.replace('@FIRE@', '').replace('@NOFIRE@', ''),
@@ -209,7 +239,15 @@ class FuzzySystem:
             head.replace('@FIRE@', ', True').replace('@NOFIRE@', ', False'),
             f'def levels({args}):',
             head[:cut] + f'    return {levels_tuple}',
+            f'def rule_strengths({args}):',
+            head[:cut] + f'    return {strengths_tuple}',
+            f'def evaluate_recording({args}):',
+            recorded.replace('@FIRE@', '').replace('@NOFIRE@', ''),
+            f'def evaluate_detailed_recording({args}):',
+            recorded.replace('@FIRE@', ', True').replace('@NOFIRE@', ', False'),
         ])
         exec(compile(source, f'<fuzzy system {self.name}>', 'exec'), ns)  # noqa: S102
         self._source = source
-        return ns['evaluate'], ns['evaluate_detailed'], ns['levels']  # type: ignore
+        return (ns['evaluate'], ns['evaluate_detailed'], ns['levels'],  # type: ignore
+                ns['rule_strengths'],
+                (ns['evaluate_recording'], ns['evaluate_detailed_recording']))
