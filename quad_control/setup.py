@@ -35,6 +35,8 @@ setup(
             'setpoint = quad_control.setpoint_cli:main',
             'trajectory = quad_control.trajectory_cli:main',
             'run_scenario = quad_control.run_scenario_cli:main',
+            'certify = quad_control.certify_cli:main',
+            'fuzzy_convert = quad_control.fuzzy_convert_cli:main',
         ],
     },
 )
