@@ -440,6 +440,157 @@ def test_every_law_switches_at_run_time_with_the_cross_fade(ros_domain_id: int) 
             old = law
 
 
+# -- #13: the fuzzy law from rest, and which rule acts -------------------------------------------
+def imu_moving(stamp_ns: int, roll: float, rates: Sequence[float]) -> bytes:
+    from quad_msgs_util.cdr_codec import ImuEncoder
+    return ImuEncoder('base_link').encode(
+        stamp_ns, (math.sin(roll / 2), 0.0, 0.0, math.cos(roll / 2)), tuple(rates),
+        (0.0, 0.0, 9.81))
+
+
+def setpoint_message(roll: float) -> Any:
+    from geometry_msgs.msg import Vector3Stamped
+    message = Vector3Stamped()
+    message.vector.x = roll
+    return message
+
+
+@pytest.mark.integration
+def test_fuzzy_law_stuck_at_rest_is_said_once_with_the_remedy_and_cleared(
+        ros_domain_id: int) -> None:
+    """
+    The paper's rule base at rest with a 10 deg roll setpoint: no rule fires, nothing moves.
+
+    Times are the IMU stamps (as in lockstep), 10 ms apart, so nothing depends on timing.
+    Nobody subscribes to the rule strengths here: the warning does not need them published.
+    """
+    from quad_control.controller_node import FROM_REST_FILE
+    period = 10_000_000
+    with controller(ros_domain_id, controller='fuzzy') as node:
+        node.rule_strengths_pub.get_subscription_count = lambda: 0
+
+        def warnings() -> list[str]:
+            return [t for level, t in node.log if level == 'warning']
+        node._on_setpoint(setpoint_message(math.radians(10.0)))
+        now = 1000 * NS
+        for _ in range(90):  # 0.9 s at rest
+            node._on_imu_raw(imu_bytes(now))
+            now += period
+        assert warnings() == [] and diagnostics(node)['fuzzy_idle_axes'] == 'none'
+        for _ in range(110):  # to 2 s: said once, at 1 s
+            node._on_imu_raw(imu_bytes(now))
+            now += period
+        assert len(warnings()) == 1, warnings()
+        line = warnings()[0]
+        print(line)
+        assert line.startswith('fuzzy: roll: no fuzzy rule has fired for 1.0 s with an error '
+                               'of -10.0 deg (threshold 2.0 deg): '), line
+        assert 'remedy: set fuzzy_file to ' in line and FROM_REST_FILE in line
+        remedy = line.split('set fuzzy_file to ', 1)[1].split(' ', 1)[0]
+        assert os.path.isfile(remedy), f'the remedy names a file that is not there: {remedy}'
+        values = diagnostics(node)
+        assert values['level'] == 1 and values['fuzzy_idle_axes'] == 'roll', values
+        assert values['message'].startswith('fuzzy: no rule fires on roll') and \
+            remedy in values['message']
+        assert all(m.wrench.torque.x == 0.0 for m in on(node, 'control_effort')), \
+            'a rule acted after all'
+        # a roll rate: the rules fire, the warning clears (said once)
+        node._on_imu_raw(imu_moving(now, 0.0, (0.05, 0.0, 0.0)))
+        now += period
+        cleared = [t for level, t in node.log if level == 'info' and 'warning cleared' in t]
+        assert cleared == ['fuzzy: roll: fuzzy rules act again (a rule fires again): warning '
+                           'cleared'], node.log[-3:]
+        values = diagnostics(node)
+        assert values['level'] == 0 and values['message'] == 'fuzzy: running'
+        assert values['fuzzy_idle_axes'] == 'none'
+        # stuck again, then another law: cleared too
+        for _ in range(120):
+            node._on_imu_raw(imu_bytes(now))
+            now += period
+        assert len(warnings()) == 2 and diagnostics(node)['level'] == 1
+        assert set_parameter(node, 'controller', 'lyapunov').successful
+        node._on_imu_raw(imu_bytes(now))
+        now += period
+        assert node.log[-1][1] == ('fuzzy: roll: fuzzy rules act again (fuzzy law no longer '
+                                   'active): warning cleared'), node.log[-2:]
+        assert diagnostics(node)['fuzzy_idle_axes'] == 'none'
+        # the remedy: the from-rest rule base acts at rest, so nothing is said
+        assert set_parameter(node, 'fuzzy_file', remedy).successful
+        assert set_parameter(node, 'controller', 'fuzzy').successful
+        for _ in range(200):
+            node._on_imu_raw(imu_bytes(now))
+            now += period
+        assert len(warnings()) == 2, warnings()
+        assert on(node, 'control_effort')[-1].wrench.torque.x != 0.0
+
+
+def strengths_by_definition(system: Any, *inputs: float) -> list[float]:
+    """Each rule's min (and) or max (or) of its clause memberships, inputs clipped."""
+    values = {v.name: (v, min(max(x, v.universe[0]), v.universe[1]))
+              for v, x in zip(system.inputs, inputs)}
+    out = []
+    for rule in system.rules:
+        grades = [values[name][0].sets[set_name].value(values[name][1])
+                  for name, set_name in rule.antecedents]
+        out.append(min(grades) if rule.connective == 'and' else max(grades))
+    return out
+
+
+@pytest.mark.integration
+def test_rule_strengths_are_the_engines_and_published_only_when_asked(
+        ros_domain_id: int) -> None:
+    with controller(ros_domain_id, controller='fuzzy', blend_time=0.0) as node:
+        updates = []
+        real_update = node.controller.update
+
+        def update(state: Any, reference: Any) -> Any:
+            updates.append((state, reference))
+            return real_update(state, reference)
+        node.controller.update = update
+        law = node.controller.laws['fuzzy']
+        systems = {'roll': law.roll_system, 'pitch': law.pitch_system, 'yaw': law.yaw_system}
+        node._on_setpoint(setpoint_message(0.1))
+        now = 1000 * NS
+        for roll, rates in ((0.3, (0.2, -0.4, 0.1)), (-0.05, (-0.6, 0.01, -0.02)),
+                            (0.0, (0.0, 0.0, 0.0))):
+            node._on_imu_raw(imu_moving(now, roll, rates))
+            message = on(node, 'fuzzy_rule_strengths')[-1]
+            assert (message.header.stamp.sec, message.header.stamp.nanosec) == (now // NS,
+                                                                                now % NS)
+            assert list(message.velocity) == [] and list(message.effort) == []
+            state, reference = updates[-1]
+            (errors, e_dots) = law.errors(state, reference)
+            names, strengths = list(message.name), list(message.position)
+            k = 0
+            for axis, e, e_dot in zip(AXES, errors, e_dots):
+                system = systems[axis]
+                mine = strengths[k:k + len(system.rules)]
+                assert names[k:k + len(system.rules)] == [f'{axis}/rule_{r}'
+                                                          for r in range(len(system.rules))]
+                assert mine == list(system.rule_strengths(e, e_dot))
+                assert mine == pytest.approx(strengths_by_definition(system, e, e_dot),
+                                             rel=1e-12, abs=1e-300)
+                # the engine's own clip levels: per output set, the max of its rules' strengths
+                levels = system.clip_levels(e, e_dot)
+                for set_name, level in levels.items():
+                    assert level == max([s for s, rule in zip(mine, system.rules)
+                                         if rule.consequent == set_name], default=0.0)
+                fired = system.evaluate_detailed(e, e_dot)[1]
+                assert fired == any(s > 0.0 for s in mine), (axis, e, e_dot)
+                k += len(system.rules)
+            assert k == len(names)
+            now += 2_000_000
+        assert any(p > 0.0 for p in on(node, 'fuzzy_rule_strengths')[0].position)
+        assert all(p == 0.0 for p in on(node, 'fuzzy_rule_strengths')[-1].position)  # e_dot 0
+        count = len(on(node, 'fuzzy_rule_strengths'))
+        node.rule_strengths_pub.get_subscription_count = lambda: 0  # lazy: nobody listens
+        node._on_imu_raw(imu_moving(now, 0.3, (0.2, 0.0, 0.0)))
+        node.rule_strengths_pub.get_subscription_count = lambda: 1
+        assert set_parameter(node, 'controller', 'pid').successful  # only under the fuzzy law
+        node._on_imu_raw(imu_moving(now + 2_000_000, 0.3, (0.2, 0.0, 0.0)))
+        assert len(on(node, 'fuzzy_rule_strengths')) == count
+
+
 def test_reset_transients_ends_the_fade_and_forgets_v() -> None:
     from quad_control.attitude_controller import AttitudeController
     from quad_control.reference import AttitudeReference

@@ -22,6 +22,13 @@ repeats it, throttled per kind.
   (``trajectory: scheduled``, its start and the status message), as does the log line.
 * The gains of the table laws (``pid.*``, ``lqr.*``, ``geometric.*``, quad_control.laws) are
   declared from their tables too, checked with them and applied all or nothing.
+* Issue #13: every law of quad_control.attitude_controller.LAWS behind ``controller``, its
+  gains in the start-up and switch log lines. ``lyapunov``/``lyapunov_rate`` carry V as the
+  law lays it out (``ControlOutput.lyapunov_layout``: per axis, or the total in x); under a law
+  without one (PID) nothing is published there and /diagnostics (key ``lyapunov``) says why.
+  Under the fuzzy law an axis no rule acts on is reported (quad_control.fuzzy.idle_rules, with
+  the from-rest rule base as the remedy) and, while subscribed, ``fuzzy_rule_strengths``
+  (sensor_msgs/JointState: ``<axis>/rule_<k>``, position = firing strength) is published.
 * Parameters: a bad value at start-up is one line on stderr and exit code 2 (no traceback);
   at run time it is refused with the reason and the old value kept (``vehicle_file`` is
   read-only; a refused ``fuzzy_file`` keeps the loaded system). Changes are checked in the
@@ -32,6 +39,7 @@ repeats it, throttled per kind.
 from __future__ import annotations
 
 import math
+import os
 import time
 from typing import Any, Optional
 
@@ -41,7 +49,8 @@ from quad_control.attitude_controller import (AttitudeController, LYAPUNOV_LAYOU
                                               parameter_specs, TABLE_LAWS)
 from quad_control.controller_parameters import (check_value, CONTROLLER_PARAMETERS,
                                                 GUARD_PARAMETERS, SPECS)
-from quad_control.fuzzy import FuzzySystemError
+from quad_control.fuzzy import default_fuzzy_file, FuzzySystemError
+from quad_control.fuzzy.idle_rules import IdleRuleDetector
 from quad_control.fuzzy_lyapunov import FuzzyLyapunovLaw
 from quad_control.input_guard import (cap, Decision, GuardSettings, InputGuard,
                                       trajectory_from_message)
@@ -68,6 +77,10 @@ GAINS = ('k1', 'k2', 'k3')
 #: The gains of the table laws (pid.*, lqr.*, geometric.*: quad_control.laws), declared too.
 LAW_SPECS = {spec.name: spec for spec in parameter_specs()}
 _LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN}
+#: Per-rule firing strengths of the fuzzy law (sensor_msgs/JointState, lazy; README).
+FUZZY_RULE_STRENGTHS = 'fuzzy_rule_strengths'
+#: The rule base that moves from rest (ours), named as the remedy when the paper's is stuck.
+FROM_REST_FILE = 'fuzzy_lyapunov_from_rest.yaml'
 
 __all__ = ['ControllerNode', 'main', 'make_controller', 'trajectory_from_message']
 
@@ -114,6 +127,9 @@ class ControllerNode(Node):
         self.lyapunov_rate_pub = self.create_publisher(Vector3Stamped, topics.LYAPUNOV_RATE,
                                                        qos)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos)
+        self.rule_strengths_pub = self.create_publisher(JointState, FUZZY_RULE_STRENGTHS, qos)
+        self.idle_rules = IdleRuleDetector(remedy=self.from_rest_remedy())
+        self._rule_names: tuple[Any, list[str]] = (None, [])
         self.monitoring_pubs = (self.reference_pub, self.effort_pub, self.lyapunov_pub,
                                 self.lyapunov_rate_pub)
         self.command_encoder = JointStateEncoder(topics.ROTOR_NAMES)
@@ -359,6 +375,7 @@ class ControllerNode(Node):
         self.command_pub.publish(self.command_encoder.encode(stamp_ns, output.rotor_speeds,
                                                              output.voltages))
         self._publish_monitoring(stamp_ns, reference.angles, output)
+        self._watch_fuzzy(stamp_ns, state, reference)
 
     def _publish_monitoring(self, stamp_ns: int, angles: tuple, output: Any) -> None:
         """
@@ -386,6 +403,56 @@ class ControllerNode(Node):
         if self.lyapunov_rate_pub in wanted:
             self.lyapunov_rate_pub.publish(vector3_stamped(stamp, self.frame_id,
                                                            output.lyapunov_rate))
+
+    def _watch_fuzzy(self, stamp_ns: int, state: Any, reference: Any) -> None:
+        """
+        While the fuzzy law is active: warn of axes no rule acts on, publish rule strengths.
+
+        The paper's rule base gives U = 0 wherever e_dot = 0 (no rule fires), so from rest the
+        vehicle never moves toward a new setpoint. quad_control.fuzzy.idle_rules says when an
+        axis' error has been above 2 deg with no rule fired for 1 s of the states' time
+        (simulated time in lockstep): once, with the remedy, in the log (WARN) and in
+        /diagnostics (WARN), and again when it clears. The strengths come from the engine
+        (``FuzzySystem.rule_strengths``, no centroid) at the law's own e and e_dot; they are
+        published only while ``fuzzy_rule_strengths`` has a subscriber.
+        """
+        active = self.controller.law_name == 'fuzzy'
+        if not active and not self.idle_rules.warning_axes:
+            return
+        law = self.controller.laws['fuzzy']
+        errors, rates = law.errors(state, reference)  # type: ignore[union-attr]
+        systems = (law.roll_system, law.pitch_system, law.yaw_system)  # type: ignore
+        strengths = [system.rule_strengths(e, e_dot) if active else ()
+                     for system, e, e_dot in zip(systems, errors, rates)]
+        events = self.idle_rules.update(state.time, errors,
+                                        [max(axis, default=0.0) for axis in strengths], active)
+        for event in events:
+            if event.kind == 'started':
+                self.get_logger().warning(f'fuzzy: {event.message}')
+            else:
+                self.get_logger().info(f'fuzzy: {event.message}: warning cleared')
+        if events:
+            self._publish_diagnostics()
+        if active and self.rule_strengths_pub.get_subscription_count():
+            if self._rule_names[0] is not law:
+                self._rule_names = (law, [f'{axis}/rule_{k}' for axis, system
+                                          in zip(topics.AXIS_NAMES, systems)
+                                          for k in range(len(system.rules))])
+            message = JointState(name=self._rule_names[1],
+                                 position=[value for axis in strengths for value in axis])
+            message.header.stamp = time_from_nanoseconds(stamp_ns)
+            self.rule_strengths_pub.publish(message)
+
+    @staticmethod
+    def from_rest_remedy() -> str:
+        """Say what to do when the fuzzy rules leave an error alone (the from-rest file)."""
+        try:
+            path = os.path.join(os.path.dirname(default_fuzzy_file()), FROM_REST_FILE)
+        except OSError:  # no paper file found either: name it as installed
+            path = f'share/quad_control/config/{FROM_REST_FILE}'
+        return ("the rule base gives U = 0 here (the paper's rules do not act at e_dot = 0); "
+                f'remedy: set fuzzy_file to {path} (our rule base that moves from rest, not '
+                "the paper's; docs/CONTROLLERS.md)")
 
     # -- health -----------------------------------------------------------------------
     @stops_quietly
@@ -432,8 +499,14 @@ class ControllerNode(Node):
         status.hardware_id = self.hardware_id
         trajectory, note = self.trajectory_values()
         health = self.guard.status()
+        idle = self.idle_rules.warning_axes
         if health is not None:
             status.level, status.message = _LEVELS[health[0]], health[1]
+        elif idle:
+            status.level = DiagnosticStatus.WARN
+            status.message = (f'fuzzy: no rule fires on {", ".join(idle)} with an error above '
+                              f'{math.degrees(self.idle_rules.error_threshold):g} deg for '
+                              f'{self.idle_rules.hold_time:g} s: {self.idle_rules.remedy}')
         else:
             status.level = DiagnosticStatus.OK
             status.message = f'{self.controller.law_name}: running{note}'
@@ -441,7 +514,8 @@ class ControllerNode(Node):
                   'saturated': 'true' if self.saturated else 'false',
                   'saturated_updates': str(self.saturated_updates),
                   'commands_published': str(self.commands_published),
-                  'lyapunov': self.lyapunov_layout_text()}
+                  'lyapunov': self.lyapunov_layout_text(),
+                  'fuzzy_idle_axes': ', '.join(idle) or 'none'}
         values.update(self.guard.values(time.monotonic()))
         values.update(trajectory)
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
