@@ -277,10 +277,11 @@ def test_fuzzy_closed_loop_on_the_paper_scenarios_agrees_to_1e_9_rad():
 
 def test_fuzzy_closed_loop_on_random_vehicles_agrees_in_its_metrics():
     """
-    The fuzzy law switches: where e_dot crosses 0 a last-bit difference can move a switching
-    instant by one update, and the two runs then part by up to ~3e-3 rad (measured on 24
-    random vehicles over 10 s, docs/BATCHED.md). Samples are compared where they agree,
-    metrics always: the RMS error and the final error of every vehicle.
+    Random fuzzy vehicles: the metrics agree, the samples only until a switch moves.
+
+    Where e_dot crosses 0 a last-bit difference can move a switching instant by one update,
+    and the two runs then part by up to ~3e-3 rad (measured on 24 random vehicles over 10 s,
+    docs/BATCHED.md). So the RMS error and the final error of every vehicle are compared.
     """
     cases = random_cases('fuzzy', 5, 12)
     duration = 2.5
