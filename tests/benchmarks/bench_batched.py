@@ -24,6 +24,10 @@ time per vehicle-step extrapolated to N. RotorPy's published batched figure (its
 not measured here.
 
 Usage: python tests/benchmarks/bench_batched.py [--quick] [--json PATH]
+       python tests/benchmarks/bench_batched.py --agreement   (docs/BATCHED.md's agreement
+       table: the paper scenarios over their whole duration and 24 random vehicles per law
+       over 10 s against the scalar core, with the helpers of tests/test_batched_core.py;
+       several minutes, not part of make bench)
 """
 
 from __future__ import annotations
@@ -265,5 +269,51 @@ def collect(quick: bool = False) -> dict[str, Any]:
     return {'rows': rows, 'details': details}
 
 
+def agreement() -> dict[str, Any]:
+    """Full-length agreement of the batched and the scalar core (prints as it goes)."""
+    import numpy as np
+    import test_batched_core as t
+    out: dict[str, Any] = {}
+
+    def gap(got: Any, want: Any) -> float:
+        return float(np.abs(got - want).max())
+
+    for law in ('lyapunov', 'fuzzy'):
+        cases = t.paper_cases(law)
+        angles, volts = t.batched_run(law, cases, 63.0)
+        for k, case in enumerate(cases):
+            duration = 30.0 if 'step' in case['name'] else 63.0
+            a, v = t.scalar_run(case['plant'], case['controller'], law, case['attitude'],
+                                case['rates'], case['setpoint'], case['trajectory'],
+                                case['pulses'], duration, case['gains'], case['scales'])
+            updates = a.shape[0]
+            out[case['name']] = {'max_angle_gap_rad': gap(angles[:updates, :, k], a),
+                                 'max_voltage_gap_V': gap(volts[:updates, :, k], v),
+                                 'updates': updates}
+            print(case['name'], out[case['name']], flush=True)
+        cases = t.random_cases(law, 24, 40)
+        angles, _ = t.batched_run(law, cases, 10.0)
+        rows = []
+        for k, case in enumerate(cases):
+            a, _ = t.scalar_run(case['plant'], case['controller'], law, case['attitude'],
+                                case['rates'], case['setpoint'], case['trajectory'],
+                                case['pulses'], 10.0, case['gains'], case['scales'])
+            d = np.abs(angles[:, :, k] - a).max(axis=1)
+            rows.append({'scaled': case['scales'] is not None, 'max_gap_rad': float(d.max()),
+                         'first_above_1e-9_s': (float(np.argmax(d > 1e-9)) * 0.002
+                                                if d.max() > 1e-9 else None)})
+        gaps = [r['max_gap_rad'] for r in rows]
+        out[f'random_{law}_24x10s'] = {
+            'max_gap_rad': max(gaps), 'median_gap_rad': float(np.median(gaps)),
+            'within_1e-9': sum(g < 1e-9 for g in gaps), 'vehicles': rows}
+        print(law, 'random:', {k: v for k, v in out[f'random_{law}_24x10s'].items()
+                               if k != 'vehicles'}, flush=True)
+    return out
+
+
 if __name__ == '__main__':
+    if sys.argv[1:] == ['--agreement']:
+        import json
+        print(json.dumps(agreement(), indent=1))
+        sys.exit(0)
     sys.exit(benchlib.standalone(collect, __doc__.strip().splitlines()[0]))
