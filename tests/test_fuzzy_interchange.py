@@ -338,3 +338,18 @@ def test_pyfuzzylite_is_not_imported_at_run_time():
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          check=True)
     assert out.stdout.strip() == 'False'
+
+
+def test_size_bounds(paper):
+    """A file may not make the engine compile without bound (the YAML files hold 2,000 nodes)."""
+    fll = to_fll(paper['roll'])
+    rule = '  rule: if e_dot is positive and e is zero then u is negative\n'
+    message = _fail(fll + rule * interchange.MAX_RULES)
+    assert f'more than {interchange.MAX_RULES} rules' in message
+    terms = ''.join(f'  term: t{k} Triangle -1 0 1\n' for k in range(interchange.MAX_SETS))
+    message = _fail(fll.replace('  lock-range: true\n', '  lock-range: true\n' + terms, 1))
+    assert f'more than {interchange.MAX_SETS} terms' in message
+    fis = to_fis(paper['roll'])
+    assert 'NumRules=1001: at most 1000' in _fail(fis.replace('NumRules=6', 'NumRules=1001'),
+                                                  'fis')
+    assert 'NumMFs=101: at most 100' in _fail(fis.replace('NumMFs=3', 'NumMFs=101', 1), 'fis')

@@ -73,6 +73,11 @@ import yaml
 MAX_BYTES = 256 * 1024
 #: fuzzylite's integral defuzzifiers' resolution written on export (fuzzylite 8's default).
 DEFAULT_RESOLUTION = 1000
+#: Bounds on what one file may hold, so that building its system stays fast (the YAML files
+#: are bounded by their 2,000 nodes): inputs, sets per variable, rules.
+MAX_INPUTS = 16
+MAX_SETS = 100
+MAX_RULES = 1000
 
 #: our kind -> (FLL type, FIS type, order of our parameter names in that format's list).
 KINDS: dict[str, tuple[str, str, tuple[str, ...], tuple[str, ...]]] = {
@@ -341,6 +346,8 @@ def from_fll(text: str, source: str = '<fll>') -> FuzzySystem:
                 raise reader.fail(number, f'variable {_tok(name)} defined twice')
             current = {'universe': None, 'sets': {}}
             if key == 'InputVariable':
+                if len(inputs) == MAX_INPUTS:
+                    raise reader.fail(number, f'more than {MAX_INPUTS} inputs')
                 if output is not None:
                     raise reader.fail(number, 'InputVariable after the OutputVariable: '
                                               'inputs come first')
@@ -372,6 +379,8 @@ def from_fll(text: str, source: str = '<fll>') -> FuzzySystem:
             continue
         if section == 'RuleBlock':
             if key == 'rule':
+                if len(rules) == MAX_RULES:
+                    raise reader.fail(number, f'more than {MAX_RULES} rules')
                 rules.append((value, number))
             else:
                 block[key] = (value, number)
@@ -408,6 +417,8 @@ def from_fll(text: str, source: str = '<fll>') -> FuzzySystem:
                                           'and an optional height 1')
             if set_name in current['sets']:
                 raise reader.fail(number, f'term {_tok(set_name)} defined twice')
+            if len(current['sets']) == MAX_SETS:
+                raise reader.fail(number, f'more than {MAX_SETS} terms in one variable')
             current['sets'][set_name] = {'type': kind, **dict(zip(order, values))}
             reader.lines[f'{current_path}.sets.{set_name}'] = number
         else:
@@ -591,6 +602,9 @@ def from_fis(text: str, source: str = '<fis>') -> FuzzySystem:
     n_in = _integer(reader, *system['NumInputs'], 'NumInputs')
     n_out = _integer(reader, *system['NumOutputs'], 'NumOutputs')
     n_rules = _integer(reader, *system['NumRules'], 'NumRules')
+    for key, count, limit in (('NumInputs', n_in, MAX_INPUTS), ('NumRules', n_rules, MAX_RULES)):
+        if count > limit:
+            raise reader.fail(system[key][1], f'{key}={count}: at most {limit}')
     if n_out != 1:
         raise reader.fail(system['NumOutputs'][1], f'NumOutputs={n_out}: allowed 1 (one '
                                                    'output per system)')
@@ -615,6 +629,8 @@ def from_fis(text: str, source: str = '<fis>') -> FuzzySystem:
             raise reader.fail(rline, 'Range: must be [<min> <max>]')
         universe = [reader.number(p, rline, 'Range') for p in rng[1:-1].split()]
         count = _integer(reader, *var['NumMFs'], 'NumMFs')
+        if count > MAX_SETS:
+            raise reader.fail(var['NumMFs'][1], f'NumMFs={count}: at most {MAX_SETS}')
         if sorted(var['MFs']) != list(range(1, count + 1)):
             raise reader.fail(var['NumMFs'][1], f'NumMFs={count} but MF lines '
                                                 f'{", ".join(map(str, sorted(var["MFs"])))}')
