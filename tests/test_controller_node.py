@@ -17,7 +17,11 @@ tests/test_input_guard.py; here each test shows that the node uses them:
   file, /etc/passwd: refused in one line that quotes nothing, the loaded law kept, commands
   still answered; at start-up the same files are one line on stderr and exit code 2;
 - #12.9 a 1 MB joint name gives a short ``last_error`` in /diagnostics;
-- a trajectory stamped years ahead is reported as scheduled, with its start.
+- a trajectory stamped years ahead is reported as scheduled, with its start;
+- #13: every law starts with its own gains logged and switches at run time with the
+  cross-fade; V follows the law's layout (none under PID, said in /diagnostics); the fuzzy law
+  stuck at rest is said once with the remedy and cleared (state stamps, no timing); the rule
+  strengths are the engine's (and reach a real subscriber: the one DDS smoke here).
 
 The reader of trajectory bytes is checked against rclpy's serializer (property-based).
 About 10 s, most of it the start-up processes.
@@ -539,6 +543,7 @@ def strengths_by_definition(system: Any, *inputs: float) -> list[float]:
 @pytest.mark.integration
 def test_rule_strengths_are_the_engines_and_published_only_when_asked(
         ros_domain_id: int) -> None:
+    from quad_control.fuzzy import default_fuzzy_file
     with controller(ros_domain_id, controller='fuzzy', blend_time=0.0) as node:
         updates = []
         real_update = node.controller.update
@@ -582,6 +587,16 @@ def test_rule_strengths_are_the_engines_and_published_only_when_asked(
             now += 2_000_000
         assert any(p > 0.0 for p in on(node, 'fuzzy_rule_strengths')[0].position)
         assert all(p == 0.0 for p in on(node, 'fuzzy_rule_strengths')[-1].position)  # e_dot 0
+        from_rest = os.path.join(os.path.dirname(default_fuzzy_file()),
+                                 'fuzzy_lyapunov_from_rest.yaml')
+        assert set_parameter(node, 'fuzzy_file', from_rest).successful
+        node._on_imu_raw(imu_moving(now, 0.3, (0.0, 0.0, 0.0)))
+        now += 2_000_000
+        law = node.controller.laws['fuzzy']
+        message = on(node, 'fuzzy_rule_strengths')[-1]
+        assert len(message.name) == sum(len(getattr(law, f'{axis}_system').rules)
+                                        for axis in AXES)
+        assert max(message.position) > 0.0  # ours acts at rest
         count = len(on(node, 'fuzzy_rule_strengths'))
         node.rule_strengths_pub.get_subscription_count = lambda: 0  # lazy: nobody listens
         node._on_imu_raw(imu_moving(now, 0.3, (0.2, 0.0, 0.0)))
@@ -589,6 +604,44 @@ def test_rule_strengths_are_the_engines_and_published_only_when_asked(
         assert set_parameter(node, 'controller', 'pid').successful  # only under the fuzzy law
         node._on_imu_raw(imu_moving(now + 2_000_000, 0.3, (0.2, 0.0, 0.0)))
         assert len(on(node, 'fuzzy_rule_strengths')) == count
+
+
+@pytest.mark.integration
+def test_rule_strengths_reach_a_subscriber_over_dds(ros_domain_id: int) -> None:
+    """The one DDS smoke of fuzzy_rule_strengths: a real subscriber gets a JointState."""
+    import rclpy
+    from quad_control.controller_node import make_controller
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from sensor_msgs.msg import JointState
+    context = rclpy.context.Context()
+    rclpy.init(context=context, domain_id=ros_domain_id)
+    received: list[Any] = []
+    try:
+        node = make_controller(context=context, parameter_overrides=[
+            Parameter('controller', value='fuzzy')])
+        listener = rclpy.create_node('strengths_listener', context=context)
+        listener.create_subscription(JointState, 'fuzzy_rule_strengths', received.append, 10)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        executor.add_node(listener)
+        deadline = time.monotonic() + 20.0
+        while not node.rule_strengths_pub.get_subscription_count():
+            assert time.monotonic() < deadline, 'the listener never matched'
+            executor.spin_once(timeout_sec=0.05)
+        node._on_imu_raw(imu_moving(1000 * NS, 0.3, (0.2, -0.4, 0.1)))
+        while not received:
+            assert time.monotonic() < deadline, 'no fuzzy_rule_strengths arrived'
+            executor.spin_once(timeout_sec=0.05)
+        message = received[0]
+        assert message.name[0] == 'roll/rule_0' and len(message.name) == 18
+        assert len(message.position) == 18 and max(message.position) > 0.0
+        assert message.header.stamp.sec == 1000
+        executor.shutdown()
+        node.destroy_node()
+        listener.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
 
 
 def test_reset_transients_ends_the_fade_and_forgets_v() -> None:
