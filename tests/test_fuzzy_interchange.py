@@ -218,6 +218,9 @@ def test_matlab_tipper_reads_as_the_same_system_and_round_trips():
         assert system.evaluate(*x) == reference.evaluate(*x)
     assert to_fis(system) == MATLAB_STYLE
     assert to_fis(from_fll(to_fll(system), 't.fll')) == MATLAB_STYLE
+    # Windows line ends and comma-separated parameters read the same
+    odd = MATLAB_STYLE.replace('[1.5 5]', '[1.5, 5]').replace('\n', '\r\n')
+    assert to_fis(from_fis(odd, 'tipper.fis')) == MATLAB_STYLE
 
 
 def _fail(text, kind='fll'):

@@ -625,9 +625,10 @@ def from_fis(text: str, source: str = '<fis>') -> FuzzySystem:
         vname = reader.name(_quoted(reader, *var['Name'], 'Name'), var['Name'][1],
                             'variable name')
         rng, rline = var['Range']
-        if not (rng.startswith('[') and rng.endswith(']')) or len(rng[1:-1].split()) != 2:
+        bounds = rng[1:-1].replace(',', ' ').split()
+        if not (rng.startswith('[') and rng.endswith(']')) or len(bounds) != 2:
             raise reader.fail(rline, 'Range: must be [<min> <max>]')
-        universe = [reader.number(p, rline, 'Range') for p in rng[1:-1].split()]
+        universe = [reader.number(p, rline, 'Range') for p in bounds]
         count = _integer(reader, *var['NumMFs'], 'NumMFs')
         if count > MAX_SETS:
             raise reader.fail(var['NumMFs'][1], f'NumMFs={count}: at most {MAX_SETS}')
@@ -649,7 +650,8 @@ def from_fis(text: str, source: str = '<fis>') -> FuzzySystem:
                                          f'allowed: {", ".join(_FIS_KIND)}')
             kind = _FIS_KIND[fis_type]
             order = KINDS[kind][3]
-            values = [reader.number(p, mline, f'MF{index}') for p in params.split()]
+            values = [reader.number(p, mline, f'MF{index}')
+                      for p in params.replace(',', ' ').split()]
             if len(values) != len(order):
                 raise reader.fail(mline, f'MF{index}: {fis_type} takes {len(order)} '
                                          f'parameters [{" ".join(order)}]')
