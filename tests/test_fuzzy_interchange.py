@@ -11,6 +11,7 @@ import random
 import subprocess
 import sys
 
+import fuzzylite as fl   # pyfuzzylite (requirements/test.txt): GPL-3, tests only
 import numpy as np
 import pytest
 from quad_control.fuzzy import default_fuzzy_file, FuzzySystemError, load_fuzzy_controller_file
@@ -20,7 +21,6 @@ from quad_control.fuzzy.interchange import (from_fis, from_fll, load_interchange
 from quad_control.fuzzy.system_file import parse_fuzzy_systems
 import yaml
 
-fl = pytest.importorskip('fuzzylite')  # requirements/test.txt: always installed in CI
 
 RESOLUTION = 200   # fuzzylite's rectangles; pure-Python fuzzylite costs ~6 ms per evaluation
 
