@@ -101,9 +101,32 @@ def test_plant_is_bit_identical_to_the_scalar_plant(mode):
     assert batch.steps == 210 and batch.time_ns == scalars[0].time_ns
 
 
+def test_free_flight_with_bemt_inflow_agrees_with_the_scalar_plant():
+    """b and d follow the inflow every step; hypot and x ** 3 may round unlike Python's."""
+    rng = np.random.default_rng(16)
+    n = 5
+    vehicles = [OS4] + [random_vehicle(rng) for _ in range(n - 1)]
+    attitudes = rng.uniform(-0.6, 0.6, (n, 3))
+    batch = BatchedSimulation(vehicles, 'free_flight', 1e-3, attitudes)
+    batch.state[14:17] = rng.uniform(-3.0, 3.0, (3, n))  # moving air over the rotors
+    scalars = []
+    for k in range(n):
+        sim = Simulation(vehicles[k], 'free_flight', 1e-3, attitudes[k])
+        sim.state[14:17] = batch.state[14:17, k].tolist()
+        scalars.append(sim)
+    for _ in range(20):
+        volts = rng.uniform(3.0, 11.0, (4, n))
+        batch.advance_steps(volts, 10)
+        for k, sim in enumerate(scalars):
+            sim.advance_steps(list(volts[:, k]), 10)
+    for k, sim in enumerate(scalars):
+        np.testing.assert_allclose(batch.state[:, k], sim.state, rtol=1e-12, atol=1e-12)
+        b = sim.snapshot().thrust_coefficient
+        assert abs(batch.params.b[k] - b) <= 1e-15 * b
+    assert len({float(b) for b in batch.params.b}) == n  # the inflow moved b
+
+
 def test_plant_refuses_bad_input_with_one_line():
-    with pytest.raises(ValueError, match='thrust_model bemt in free flight'):
-        BatchedSimulation([OS4], 'free_flight')
     batch = BatchedSimulation([OS4, OS4])
     with pytest.raises(ValueError, match=r'must be \(4, 2\)'):
         batch.advance_steps(np.zeros((4, 3)), 1)

@@ -14,8 +14,10 @@ p, q, r, w1..w4 and, in free flight, x, y, z, vx, vy, vz). Each vehicle has its 
 parameters (inertia, arm, rotor inertia, motor constants, b, d, mass), initial attitude and
 rates, and torque pulses; time is common (whole physics steps).
 
-Not covered: free flight with ``thrust_model: bemt`` (b and d refreshed from the inflow every
-step) is refused with a one-line error; the Euler attitude model is not batched.
+Free flight with ``thrust_model: bemt`` refreshes b and d from the inflow every step as the
+scalar plant does (a vectorised Newton iteration, :class:`BatchedInflow`); there ``hypot``
+and ``x ** 3`` may round differently from Python's, so that case agrees to rounding, not
+bit for bit. Not covered: the Euler attitude model.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from quad_plant.aerodynamics import hover_coefficients, MIN_TIP_SPEED
 from quad_plant.attitude import quaternion_from_euler
 from quad_plant.disturbance import TorquePulse
 from quad_plant.dynamics import LAYOUTS
@@ -66,6 +69,7 @@ class BatchedVehicles:
         self.electrical_gain = column([m.torque_constant / m.resistance for m in motors])
         self.back_emf = column([m.back_emf_constant * m.gear_ratio for m in motors])
         load_gain = [1.0 / (m.gearbox_efficiency * m.gear_ratio) for m in motors]
+        self.load_gain = column(load_gain)
         # dl = d * load_gain, computed once per derivative call by the scalar core.
         self.drag_load = column([v.drag_coefficient * g for v, g in zip(vs, load_gain)])
         self.inverse_inertia = column([1.0 / (m.gear_ratio * m.reflected_inertia)
@@ -109,6 +113,72 @@ def euler_from_quaternions(quaternion: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return roll, pitch, yaw
 
 
+class BatchedInflow:
+    """
+    aerodynamics.rotor_factors for N vehicles: BET + Glauert momentum theory by Newton.
+
+    Each vehicle iterates until its own step is below 1e-15 (the scalar loop's break), at
+    most 50 times; below a tip speed of MIN_TIP_SPEED the hover coefficients are used.
+    """
+
+    def __init__(self, vehicles: Sequence[VehicleParameters]) -> None:
+        def column(values: Sequence[float]) -> np.ndarray:
+            return np.array([float(v) for v in values], dtype=np.float64)
+
+        rotors = [v.rotor for v in vehicles]
+        self.bemt = np.array([v.thrust_model == 'bemt' for v in vehicles])
+        self.radius = column([r.radius for r in rotors])
+        self.sa = column([r.solidity * r.lift_slope for r in rotors])
+        self.pitch_root = column([r.pitch_root for r in rotors])
+        self.twist = column([r.twist for r in rotors])
+        self.drag_term = column([r.profile_drag for r in rotors])
+        self.lift_slope = column([r.lift_slope for r in rotors])
+        # RotorGeometry.thrust_factor: c_t * air_density * disc_area * radius ** 2, in order
+        self.density = column([r.air_density for r in rotors])
+        self.area = column([r.disc_area for r in rotors])
+        self.radius2 = column([r.radius ** 2 for r in rotors])
+        self.radius3 = column([r.radius ** 3 for r in rotors])
+        hover = [hover_coefficients(r) for r in rotors]
+        self.hover_ct = column([h[0] for h in hover])
+        self.hover_cq = column([h[1] for h in hover])
+
+    def factors(self, rotor_speed: np.ndarray, inplane_speed: np.ndarray,
+                axial_speed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(b, d) of every vehicle (rotor_factors)."""
+        tip = rotor_speed * self.radius
+        slow = tip < MIN_TIP_SPEED
+        safe_tip = np.where(slow, 1.0, tip)
+        advance = inplane_speed / safe_tip
+        climb = axial_speed / safe_tip
+        mu2 = advance * advance
+        sa, pitch, twist = self.sa, self.pitch_root, self.twist
+        a = sa * (pitch * (1.0 / 6.0 + mu2 / 4.0) - twist / 8.0 * (1.0 + mu2))
+        b = sa / 4.0
+        windmill = a - b * climb <= 0.0
+        inflow = np.where(windmill, climb,
+                          np.maximum(climb, 0.0) + np.sqrt(np.maximum(a, 1e-12) / 2.0))
+        active = np.flatnonzero(~windmill & ~slow)
+        for _ in range(50):
+            if not active.size:
+                break
+            lam, m2, aa, bb, cl = inflow[active], mu2[active], a[active], b[active], \
+                climb[active]
+            root = np.sqrt(m2 + lam * lam)
+            thrust = aa - bb * lam
+            residual = lam - cl - thrust / (2.0 * root)
+            slope = 1.0 + bb / (2.0 * root) + thrust * lam / (2.0 * root ** 3)
+            step = residual / slope
+            inflow[active] = lam - step
+            active = active[~(np.abs(step) < 1e-15)]
+        c_t = sa * (pitch * (1.0 / 6.0 + mu2 / 4.0) - twist / 8.0 * (1.0 + mu2) - inflow / 4.0)
+        c_q = sa * (self.drag_term * (1.0 + mu2) / (8.0 * self.lift_slope)
+                    + inflow * (pitch / 6.0 - twist / 8.0 - inflow / 4.0))
+        c_t = np.where(slow, self.hover_ct, np.maximum(c_t, 0.0))
+        c_q = np.where(slow, self.hover_cq, c_q)
+        return (c_t * self.density * self.area * self.radius2,
+                c_q * self.density * self.area * self.radius3)
+
+
 class BatchedSimulation:
     """N quadrotor plants advanced together by fixed RK4 steps, zero-order hold on voltages."""
 
@@ -127,12 +197,10 @@ class BatchedSimulation:
         self.count = n
         self.mode = mode
         self.free_flight = mode == 'free_flight'
-        if self.free_flight:
-            bemt = [k for k, v in enumerate(params.vehicles) if v.thrust_model == 'bemt']
-            if bemt:
-                raise ValueError(f'vehicle {bemt[0]}: thrust_model bemt in free flight is not '
-                                 'batched (b, d follow the inflow); allowed: attitude mode, '
-                                 'or free flight with thrust_model tabulated')
+        # Only blade element momentum theory makes b and d depend on the inflow.
+        self._inflow = None
+        if self.free_flight and any(v.thrust_model == 'bemt' for v in params.vehicles):
+            self._inflow = BatchedInflow(params.vehicles)
         self.physics_step = physics_step
         rows = LAYOUT.size(self.free_flight)
         state = np.zeros((rows, n))
@@ -344,6 +412,8 @@ class BatchedSimulation:
         derivative = self._derivative
         pulses = self._pulse_start.shape[0] > 0
         for _ in range(count):
+            if self._inflow is not None:
+                self._update_rotor_factors()
             if pulses:
                 self._update_disturbance(self.time)
             x = self.state
@@ -377,6 +447,34 @@ class BatchedSimulation:
             state[0:4] /= norm
             self.state = state
             self.steps += 1
+
+    def _update_rotor_factors(self) -> None:
+        """Simulation._update_rotor_factors: b, d from the inflow, held for one step."""
+        c = self.params
+        x = self.state
+        qx, qy, qz, qw = x[0], x[1], x[2], x[3]
+        vx, vy, vz = x[14], x[15], x[16]
+        # R^T v with R = rotation_matrix_from_quaternion (column i of R dotted with v)
+        r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
+        r01 = 2.0 * (qx * qy - qw * qz)
+        r02 = 2.0 * (qx * qz + qw * qy)
+        r10 = 2.0 * (qx * qy + qw * qz)
+        r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
+        r12 = 2.0 * (qy * qz - qw * qx)
+        r20 = 2.0 * (qx * qz - qw * qy)
+        r21 = 2.0 * (qy * qz + qw * qx)
+        r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
+        body0 = r00 * vx + r10 * vy + r20 * vz
+        body1 = r01 * vx + r11 * vy + r21 * vz
+        body2 = r02 * vx + r12 * vy + r22 * vz
+        w = x[7:11]
+        mean_speed = (w[0] + w[1] + w[2] + w[3]) / 4.0
+        b, d = self._inflow.factors(mean_speed, np.hypot(body0, body1), body2)
+        bemt = self._inflow.bemt
+        c.b = np.where(bemt, b, c.b)
+        c.d = np.where(bemt, d, c.d)
+        c.arm_b = c.arm * c.b
+        c.drag_load = c.d * c.load_gain
 
     def _update_disturbance(self, time: float) -> None:
         """Sum of the pulses active at ``time``, in list order (DisturbanceSchedule)."""
