@@ -102,7 +102,7 @@ def test_plant_is_bit_identical_to_the_scalar_plant(mode):
 
 
 def test_free_flight_with_bemt_inflow_agrees_with_the_scalar_plant():
-    """b and d follow the inflow every step; hypot and x ** 3 may round unlike Python's."""
+    """The rotors' b and d follow the inflow every step (hypot, x ** 3 may round unlike Python)."""
     rng = np.random.default_rng(16)
     n = 5
     vehicles = [OS4] + [random_vehicle(rng) for _ in range(n - 1)]
