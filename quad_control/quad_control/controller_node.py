@@ -422,10 +422,15 @@ class ControllerNode(Node):
         law = self.controller.laws['fuzzy']
         errors, rates = law.errors(state, reference)  # type: ignore[union-attr]
         systems = (law.roll_system, law.pitch_system, law.yaw_system)  # type: ignore
-        strengths = [system.rule_strengths(e, e_dot) if active else ()
-                     for system, e, e_dot in zip(systems, errors, rates)]
-        events = self.idle_rules.update(state.time, errors,
-                                        [max(axis, default=0.0) for axis in strengths], active)
+        if active:  # written out: this runs at every update of the fuzzy law (about 5 us)
+            strengths = (systems[0].rule_strengths(errors[0], rates[0]),
+                         systems[1].rule_strengths(errors[1], rates[1]),
+                         systems[2].rule_strengths(errors[2], rates[2]))
+            strongest = (max(strengths[0], default=0.0), max(strengths[1], default=0.0),
+                         max(strengths[2], default=0.0))
+        else:
+            strengths, strongest = ((), (), ()), (0.0, 0.0, 0.0)
+        events = self.idle_rules.update(state.time, errors, strongest, active)
         for event in events:
             if event.kind == 'started':
                 self.get_logger().warning(f'fuzzy: {event.message}')
