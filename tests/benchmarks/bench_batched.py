@@ -240,13 +240,18 @@ def collect(quick: bool = False) -> dict[str, Any]:
     rows = []
     for law in ('lyapunov', 'fuzzy'):
         target, moonshot = TARGETS[law]
-        best = max(rates[f'{law}.processes2'], rates[f'{law}.processes1'])
+        # On a loaded machine a second process may not get a core: the faster pool counts.
+        workers = 2 if rates[f'{law}.processes2'] >= rates[f'{law}.processes1'] else 1
+        best = rates[f'{law}.processes{workers}']
         rows.append(benchlib.row(
-            f'batched.{law}.vehicle_steps_per_s', f'batched {law} loop, N={N}, 2 processes',
-            'steps/s', rates[f'{law}.processes2'], rates[f'scalar.{law}.processes2'],
-            'scalar core, 2 processes', lower_is_better=False,
+            f'batched.{law}.vehicle_steps_per_s',
+            f'batched {law} loop, N={N}, {workers} process{"es" if workers > 1 else ""}',
+            'steps/s', best, rates[f'scalar.{law}.processes{workers}'],
+            f'scalar core, {workers} process{"es" if workers > 1 else ""}',
+            lower_is_better=False,
             target=f'>= {target:,.0f}/s', check=lambda ours, _r, t=target: ours >= t,
-            note=(f'1 process {rates[f"{law}.processes1"]:,.0f}, 2 threads '
+            note=(f'1 process {rates[f"{law}.processes1"]:,.0f}, 2 processes '
+                  f'{rates[f"{law}.processes2"]:,.0f}, 2 threads '
                   f'{rates[f"{law}.threads2"]:,.0f}; per CPU second '
                   f'{cpu[f"{law}.processes2"]:,.0f} (x2 cores = '
                   f'{2 * cpu[f"{law}.processes2"]:,.0f}/s on an idle machine, a projection); '
@@ -254,7 +259,7 @@ def collect(quick: bool = False) -> dict[str, Any]:
                   f'; best of {REPEATS} runs; {load}')))
         rows.append(benchlib.row(
             f'batched.{law}.vs_rotorpy', f'batched {law} loop vs RotorPy Multirotor.step',
-            'steps/s', rates[f'{law}.processes2'], rotorpy_rate,
+            'steps/s', max(rates[f'{law}.processes2'], rates[f'{law}.processes1']), rotorpy_rate,
             'RotorPy step, 1 process (plant only)', lower_is_better=False,
             note=rotorpy_error or ('RotorPy: sample of vehicles, extrapolated; its published '
                                    'batched PyTorch figure (tens of thousands of steps/s on '
