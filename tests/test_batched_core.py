@@ -28,6 +28,7 @@ from quad_control.batched_fuzzy_lyapunov import (BatchedFuzzyLyapunovLaw,
 from quad_control.batched_lqr import BatchedLqrLaw
 from quad_control.batched_lyapunov import BatchedLyapunovLaw
 from quad_control.batched_mixer import BatchedMixer
+from quad_control.batched_pid import BatchedPidLaw
 from quad_control.batched_reference import BatchedReference
 from quad_control.closed_loop import run_closed_loop
 from quad_control.fuzzy import default_fuzzy_file, load_fuzzy_controller_file
@@ -202,7 +203,7 @@ def scalar_run(plant_vehicle, controller_vehicle, law, attitude, rates, setpoint
     sim = Simulation(plant_vehicle, 'attitude', 1e-3, attitude, rates)
     sim.disturbances = DisturbanceSchedule(pulses)
     controller = AttitudeController(controller_vehicle, law, gains,
-                                    law_parameters=scales if law == 'lqr' else None)
+                                    law_parameters=scales if law in ('lqr', 'pid') else None)
     if law == 'fuzzy':
         controller.laws['fuzzy'] = FuzzyLyapunovLaw(
             controller_vehicle, systems=scaled_controller_systems(SYSTEMS, scales))
@@ -265,6 +266,8 @@ def batched_run(law: str, cases: list[dict], duration: float, erfc: str = 'scipy
         batch_law = BatchedLyapunovLaw(controllers, [c['gains'] for c in cases])
     elif law == 'lqr':
         batch_law = BatchedLqrLaw(controllers, [c['scales'] for c in cases])
+    elif law == 'pid':
+        batch_law = BatchedPidLaw(controllers, [c['scales'] for c in cases])
     else:
         batch_law = BatchedFuzzyLyapunovLaw(controllers, SYSTEMS, [c['scales'] for c in cases],
                                             erfc)
@@ -335,6 +338,20 @@ def test_lqr_closed_loop_agrees_with_the_scalar_loop_to_1e_9_rad():
                            'lqr.yaw_r_torque': float(rng.uniform(200.0, 800.0))}
                           if k % 2 else None)
     gaps = compare('lqr', cases, 2.0)
+    assert max(gaps) < 1e-9, gaps
+
+
+def test_pid_closed_loop_agrees_with_the_scalar_loop_to_1e_9_rad():
+    """PID with own gains, integrators frozen by the mixer's cut ('scales' = pid.* here)."""
+    cases = random_cases('lyapunov', 5, 14)
+    rng = np.random.default_rng(14)
+    for k, case in enumerate(cases):
+        case['scales'] = ({'pid.roll_rate_p': float(rng.uniform(0.03, 0.12)),
+                           'pid.roll_rate_i': float(rng.uniform(0.0, 0.3)),
+                           'pid.yaw_angle_p': float(rng.uniform(1.0, 4.0))}
+                          if k % 2 else None)
+    cases[0]['setpoint'] = (1.2, -1.0, 2.5)  # large: the mixer saturates
+    gaps = compare('pid', cases, 2.0)
     assert max(gaps) < 1e-9, gaps
 
 

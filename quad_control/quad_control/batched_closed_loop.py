@@ -9,7 +9,7 @@ is a different file for the two), gains or fuzzy scales, initial attitude and ra
 reference and torque pulses; the clock, physics step and control period are common.
 
 Agreement with the scalar loop and speed: docs/BATCHED.md. Not covered: switching laws at
-run time (no cross-fade), the PID and geometric laws, the realism models.
+run time (no cross-fade), the geometric law, the realism models.
 """
 
 from __future__ import annotations
@@ -24,13 +24,14 @@ from quad_control.batched_fuzzy_lyapunov import BatchedFuzzyLyapunovLaw
 from quad_control.batched_lqr import BatchedLqrLaw
 from quad_control.batched_lyapunov import BatchedLyapunovLaw
 from quad_control.batched_mixer import BatchedMixer
+from quad_control.batched_pid import BatchedPidLaw
 from quad_control.batched_reference import BatchedReference
 from quad_plant.batched_dynamics import BatchedSimulation, euler_from_quaternions
 from quad_plant.vehicle import VehicleParameters
 
-BatchedLaw = Union[BatchedLyapunovLaw, BatchedFuzzyLyapunovLaw, BatchedLqrLaw]
-#: The laws the batched core has (the others of attitude_controller.LAWS are not batched).
-BATCHED_LAWS = ('lyapunov', 'fuzzy', 'lqr')
+BatchedLaw = Union[BatchedLyapunovLaw, BatchedFuzzyLyapunovLaw, BatchedLqrLaw, BatchedPidLaw]
+#: The laws the batched core has (geometric, of attitude_controller.LAWS, is not batched).
+BATCHED_LAWS = ('lyapunov', 'fuzzy', 'lqr', 'pid')
 #: What :meth:`BatchedClosedLoop.run` can record, one (K, rows, N) array each (K updates).
 RECORDS = ('angles', 'rates', 'reference', 'reference_rates', 'torque', 'voltages',
            'saturated', 'rotor_speeds')
@@ -79,7 +80,11 @@ class BatchedClosedLoop:
         rates = plant.state[4:7]
         reference, reference_rates = self.reference.sample(t)
         cosines = (np.cos(angles[0]), np.cos(angles[1]))
-        torque = self.law.torques(angles, rates, reference, reference_rates, cosines)
+        law = self.law
+        if isinstance(law, BatchedPidLaw):
+            torque = law.torques(angles, rates, reference, reference_rates, cosines, time=t)
+        else:
+            torque = law.torques(angles, rates, reference, reference_rates, cosines)
         arm = self.arm
         u1, u2, u3 = torque[0] / arm, torque[1] / arm, -torque[2]
         if self.tilt_compensation:
@@ -88,6 +93,11 @@ class BatchedClosedLoop:
         else:
             thrust = self.weight
         mixed = self.mixer.mix(thrust, u1, u2, u3)
+        if isinstance(law, BatchedPidLaw):
+            # AttitudeController: anti-windup from the mixer's cut, in body-torque signs
+            signs = self.mixer.axis_saturation(thrust, u1, u2, u3, mixed)
+            signs[2] = -signs[2]
+            law.observe_saturation(signs)
         return {'time': t, 'angles': angles, 'rates': rates, 'reference': reference,
                 'reference_rates': reference_rates, 'torque': torque, 'mixed': mixed}
 
@@ -182,9 +192,11 @@ def closed_loop_from_scenarios(scenarios: Sequence[Any],
     reference = BatchedReference(setpoints, [trajectory(s) for s in scenarios])
     if first.controller == 'lyapunov':
         law: BatchedLaw = BatchedLyapunovLaw(controllers, [s.gains for s in scenarios])
-    elif first.controller == 'lqr':
-        law = BatchedLqrLaw(controllers, [{k: v for k, v in s.law_parameters.items()
-                                           if k.startswith('lqr.')} for s in scenarios])
+    elif first.controller in ('lqr', 'pid'):
+        kind = BatchedLqrLaw if first.controller == 'lqr' else BatchedPidLaw
+        prefix = f'{first.controller}.'
+        law = kind(controllers, [{k: v for k, v in s.law_parameters.items()
+                                  if k.startswith(prefix)} for s in scenarios])
     else:
         from quad_control.fuzzy import default_fuzzy_file, load_fuzzy_controller_file
         systems = load_fuzzy_controller_file(first.fuzzy_file or default_fuzzy_file())
