@@ -189,6 +189,21 @@ def test_fuzzy_system_gives_the_scalar_exact_centroid_with_per_vehicle_scales(ax
     assert (~fired).sum() > 5 and fired.sum() > 200  # e_dot = 0: no rule fires
 
 
+@pytest.mark.parametrize('axis', ['roll', 'yaw'])
+def test_fuzzy_system_gives_the_scalar_output_on_the_from_rest_rule_base(axis):
+    """The project's other shipped rule base (five output sets, eight rules)."""
+    path = REPO / 'quad_control' / 'config' / 'fuzzy_lyapunov_from_rest.yaml'
+    template = load_fuzzy_controller_file(str(path))[axis]
+    rng = np.random.default_rng(5)
+    n = 500
+    e = rng.normal(0.0, 0.4, n) * rng.choice([0.01, 1.0, 4.0], n)
+    e_dot = rng.normal(0.0, 0.4, n) * rng.choice([0.0, 0.01, 1.0, 4.0], n)
+    got = BatchedFuzzySystem(template, n).evaluate(e, e_dot)
+    want = [template.evaluate(float(x), float(y)) for x, y in zip(e, e_dot)]
+    span = template.output_range[1] - template.output_range[0]
+    assert np.abs(got - want).max() < 1e-12 * span
+
+
 def test_fuzzy_scales_are_validated():
     with pytest.raises(ValueError, match='fuzzy scales: must be finite numbers > 0'):
         BatchedFuzzySystem(SYSTEMS['roll'], 2, np.ones((2, 2)), np.array([1.0, 0.0]))
