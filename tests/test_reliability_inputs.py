@@ -42,7 +42,10 @@ AXES = ('roll', 'pitch', 'yaw')
 # Per callback: a smoke of the node's paths; the rules themselves get 300 examples each
 # without ROS in tests/test_input_guard.py.
 EXAMPLES = int(os.environ.get('QUAD_PROPERTY_EXAMPLES', '50'))
-PROPERTY = settings(max_examples=EXAMPLES, deadline=None, database=None,
+# derandomize: the examples are a fixed function of the test (and of EXAMPLES), so a run in CI
+# cannot draw a sample without the rejected (or accepted) messages the tests count; the soak
+# raises EXAMPLES and so draws a different, larger sample.
+PROPERTY = settings(max_examples=EXAMPLES, deadline=None, database=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
 # -- strategies ----------------------------------------------------------------------------
@@ -106,7 +109,10 @@ def setpoints(draw: Any) -> Any:
     message = Vector3Stamped()
     _stamp(message, draw(stamps))
     v = message.vector
-    v.x, v.y, v.z = draw(st.tuples(numbers, numbers, numbers))
+    values = list(draw(st.tuples(numbers, numbers, numbers)))
+    if draw(st.booleans()):  # one axis surely non-finite, so both outcomes are drawn often
+        values[draw(st.integers(0, 2))] = draw(st.sampled_from([math.nan, math.inf, -math.inf]))
+    v.x, v.y, v.z = values
     return message
 
 
