@@ -372,6 +372,10 @@ def test_every_law_starts_with_its_own_gains_in_the_log(ros_domain_id: int) -> N
     assert set(words) == set(LAWS)
     for law in LAWS:
         with controller(ros_domain_id, controller=law) as node:
+            described = node.describe_parameter('controller')
+            assert described.additional_constraints == f'one of {", ".join(LAWS)}'
+            refused = set_parameter(node, 'controller', 'bang_bang').reason
+            assert all(name in refused for name in LAWS), refused
             first = node.log[0][1]
             print(first)
             assert first.startswith(f'controller {law}, vehicle os4, '), first
