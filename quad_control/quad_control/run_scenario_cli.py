@@ -8,6 +8,16 @@ Examples::
     run_scenario --all --in-process                              # no DDS, same physics
     run_scenario --paper --composed --out out                    # plant + controller in one
                                                                  # attitude_sim process
+    run_scenario --compare lyapunov,fuzzy,pid,lqr,geometric \
+        scenarios/paper_roll_step_lyapunov.yaml --out out          # one scenario, five laws
+
+With ``--compare LAWS`` every scenario file given on the command line is flown once per law
+(the law replaces the scenario's ``controller``; law parameters of other laws are dropped;
+``fuzzy`` is the paper's rule base, ``fuzzy_from_rest`` our rule base that moves from rest),
+each run in ``<out>/compare_<scenario>/<scenario>__<law>/`` by the same paths as a single run
+(over DDS, ``--composed`` or ``--in-process``), and compared in
+``<out>/compare_<scenario>/comparison.md`` / ``comparison.json`` with overlay figures
+(quad_msgs_util.analysis.comparison). ``--paper``/``--all`` scenarios still run once each.
 
 Each scenario writes ``<out>/<name>/`` (bag/, logs/, figures, report.md, metrics.json);
 several scenarios also write ``<out>/report.md`` with the reproduction table.
@@ -16,6 +26,7 @@ several scenarios also write ``<out>/report.md`` with the reproduction table.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import glob
 import json
 import os
@@ -24,10 +35,12 @@ import sys
 import time
 from typing import Any, Optional, Sequence
 
-from quad_control.attitude_controller import AttitudeController
+from quad_control.attitude_controller import AttitudeController, LAWS, TABLE_LAWS
 from quad_control.closed_form import lyapunov_roll_step
 from quad_control.closed_loop import run_closed_loop
 from quad_control.fuzzy import default_fuzzy_file, load_fuzzy_controller_file
+from quad_control.fuzzy_lyapunov import FuzzyLyapunovLaw
+from quad_control.lyapunov import LyapunovLaw
 from quad_control.scenario import load_scenario, Scenario, ScenarioError
 from quad_control.scenario_runner import progress_bar, RunnerError, ScenarioRun
 from quad_msgs_util.cli_parser import OneLineErrorParser
@@ -38,6 +51,10 @@ from quad_plant.vehicle import load_vehicle, VehicleFileError
 PAPER_SCENARIOS = ('paper_roll_step_lyapunov', 'paper_tracking_fuzzy',
                    'paper_roll_step_fuzzy', 'paper_tracking_lyapunov')
 MARKER = '.quad_scenario_output'
+#: ``--compare`` names beyond LAWS: (controller, fuzzy file name in the fuzzy config dir).
+PSEUDO_LAWS = {'fuzzy_from_rest': ('fuzzy', 'fuzzy_lyapunov_from_rest.yaml')}
+#: The laws ``make demo`` compares (tools/demo.sh).
+COMPARE_NAMES = (*LAWS, *PSEUDO_LAWS)
 
 
 def parse_arguments(argv: Sequence[str]) -> argparse.Namespace:
@@ -58,16 +75,83 @@ def parse_arguments(argv: Sequence[str]) -> argparse.Namespace:
                         help='over DDS in real time instead of the scenario time mode')
     parser.add_argument('--composed', action='store_true',
                         help='plant and controller in one attitude_sim process (faster)')
+    parser.add_argument('--compare', metavar='LAWS', type=_law_list,
+                        help='fly each scenario FILE once per law of the comma-separated list '
+                        f'({", ".join(COMPARE_NAMES)}) and compare them')
+    parser.add_argument('--compare-in-process', action='store_true',
+                        help='run the --compare runs in-process even when the others go over '
+                        'DDS (lockstep DDS runs give the same numbers; make demo uses it)')
+    parser.add_argument('--duration', type=float, metavar='S',
+                        help='shorten (or lengthen) every scenario to S seconds of sim time')
     args = parser.parse_args(argv)
     if not (args.scenarios or args.paper or args.all):
         parser.error('give scenario files, --paper or --all')
+    if args.compare and not args.scenarios:
+        parser.error('--compare needs scenario files to compare the laws on')
+    if args.compare_in_process and not args.compare:
+        parser.error('--compare-in-process needs --compare')
+    if args.duration is not None and not 0.0 < args.duration <= 3600.0:
+        parser.error(f'--duration {args.duration:g}: must be > 0 and <= 3600 s')
     return args
 
 
-def scenario_paths(args: argparse.Namespace) -> list[str]:
-    """Scenario files named by the arguments, in order, without repeats."""
-    paths = list(args.scenarios)
-    if args.paper or args.all:
+def _law_list(text: str) -> list[str]:
+    """Parse ``--compare``: comma-separated law names, each known, no repeats."""
+    names = [name.strip() for name in text.split(',') if name.strip()]
+    bad = [name for name in names if name not in COMPARE_NAMES]
+    if bad or not names:
+        raise argparse.ArgumentTypeError(
+            f'{bad[0] if bad else text!r} is not a law; allowed: {", ".join(COMPARE_NAMES)}')
+    if len(set(names)) != len(names):
+        raise argparse.ArgumentTypeError(f'{text!r}: a law is named twice')
+    return names
+
+
+def law_variant(scenario: Scenario, law: str) -> Scenario:
+    """
+    Return ``scenario`` flown by ``law`` (a name of COMPARE_NAMES), renamed ``<name>__<law>``.
+
+    The law replaces ``controller``; law parameters of other laws are dropped; ``fuzzy`` is
+    the paper's rule base and ``fuzzy_from_rest`` ours, whatever file the scenario named;
+    paper reference values stay only on the law the scenario was written for.
+    """
+    controller, fuzzy_name = PSEUDO_LAWS.get(law, (law, None))
+    fuzzy_file = None
+    if fuzzy_name is not None:
+        fuzzy_file = os.path.join(os.path.dirname(default_fuzzy_file()), fuzzy_name)
+    same = controller == scenario.controller and fuzzy_file == scenario.fuzzy_file
+    return dataclasses.replace(
+        scenario, name=f'{scenario.name}__{law}', controller=controller, fuzzy_file=fuzzy_file,
+        description=f'{scenario.description} [compared: {law}]',
+        law_parameters={key: value for key, value in scenario.law_parameters.items()
+                        if key.startswith(f'{controller}.')},
+        paper=scenario.paper if same else {})
+
+
+def lyapunov_layout(controller: str) -> str:
+    """How the law publishes V: 'per_axis', 'total' or 'none' (its class attribute)."""
+    kinds = {'lyapunov': LyapunovLaw, 'fuzzy': FuzzyLyapunovLaw, **TABLE_LAWS}
+    return str(kinds[controller].lyapunov_layout)
+
+
+def with_duration(scenario: Scenario, duration: Optional[float]) -> Scenario:
+    """Return ``scenario`` with another duration (``--duration``); transient clipped to it."""
+    if duration is None:
+        return scenario
+    return dataclasses.replace(scenario, duration=duration,
+                               transient=min(scenario.transient, duration / 2.0))
+
+
+def scenario_paths(args: argparse.Namespace, positional: bool = True,
+                   listed_only: bool = False) -> list[str]:
+    """
+    Scenario files named by the arguments, in order, without repeats.
+
+    ``positional=False`` leaves out the files given as arguments (with --compare they are
+    compared instead); ``listed_only`` returns only those.
+    """
+    paths = list(args.scenarios) if positional or listed_only else []
+    if (args.paper or args.all) and not listed_only:
         if not os.path.isdir(args.scenario_dir):
             raise ScenarioError(f'{args.scenario_dir}: no scenario directory (use '
                                 '--scenario-dir)')
@@ -161,6 +245,59 @@ def run_one(scenario: Scenario, out_root: str, in_process: bool,
     return results
 
 
+def run_comparison(scenario: Scenario, laws: Sequence[str], out_root: str, in_process: bool,
+                   realtime: bool, composed: bool = False) -> dict[str, Any]:
+    """
+    Fly ``scenario`` once per law by :func:`run_one` and compare the runs.
+
+    Writes ``<out_root>/compare_<name>/`` (one run directory per law, comparison.md,
+    comparison.json, overlay figures); returns the comparison (see
+    quad_msgs_util.analysis.comparison.compare_bags) with 'how', 'dir' and per-law 'runs'.
+    """
+    from quad_msgs_util.analysis.comparison import compare_bags
+    root = os.path.join(out_root, f'compare_{scenario.name}')
+    prepare_outdir(root)
+    bags: dict[str, str] = {}
+    layouts: dict[str, str] = {}
+    walls: dict[str, float] = {}
+    how = ''
+    for law in laws:
+        variant = law_variant(scenario, law)
+        results = run_one(variant, root, in_process, realtime, composed)
+        bags[law] = os.path.join(root, variant.name, 'bag')
+        layouts[law] = lyapunov_layout(variant.controller)
+        walls[law] = results['wall_time']
+        how = results['how']
+    motor = load_vehicle(scenario.controller_vehicle_file).motor
+    table = compare_bags(bags, root, layouts, scenario=scenario.name, mode=scenario.analysis,
+                         transient=scenario.transient,
+                         voltage_limits=(motor.voltage_min, motor.voltage_max))
+    table.update(how=how, dir=root, wall_time=walls, duration=scenario.duration,
+                 description=scenario.description)
+    return table
+
+
+def comparison_section(comparisons: dict[str, dict[str, Any]], out_root: str) -> list[str]:
+    """Lines of the report's 'Controller comparison' section (tables and figure links)."""
+    lines = ['## Controller comparison', '',
+             'Each scenario flown by every law on the same plant (the law replaces the '
+             "scenario's `controller`); full per-run reports in each scenario's compare_ "
+             'directory.', '']
+    for name, table in comparisons.items():
+        how = table['how']
+        lines += [f'### {name}: {table["description"]}', '',
+                  f'{len(table["laws"])} runs of {table["duration"]:g} s, {how}'
+                  + (' (in-process: the same plant and controller code without DDS; over '
+                     'DDS in lockstep the runs are bit-identical, '
+                     'tests/test_lockstep_equivalence.py)' if how == 'in-process' else '')
+                  + f'; wall time {sum(table["wall_time"].values()):.1f} s.', '',
+                  table['markdown']]
+        for figure, path in table['figures'].items():
+            rel = os.path.relpath(path, out_root)
+            lines += [f'![{name} {figure}]({rel})', '']
+    return lines
+
+
 def _metric(results: dict[str, Any], name: str, key: str) -> Optional[float]:
     """Return a flattened metric such as step.roll.overshoot_pct of one run."""
     node: Any = results['runs'][name]
@@ -177,8 +314,9 @@ def _fmt(value: Optional[float], digits: int = 3) -> str:
 
 
 def summary_report(done: dict[str, tuple[Scenario, dict[str, Any]]], out_root: str,
-                   command: str) -> str:
-    """Write <out>/report.md: reproduction table, per-scenario metrics, figures."""
+                   command: str,
+                   comparisons: Optional[dict[str, dict[str, Any]]] = None) -> str:
+    """Write <out>/report.md: reproduction table, comparisons, per-scenario metrics, figures."""
     lines = ['# Quadrotor attitude control: scenario report', '',
              f'Command: `{command}`', '']
     step = done.get('paper_roll_step_lyapunov')
@@ -219,10 +357,13 @@ def summary_report(done: dict[str, tuple[Scenario, dict[str, Any]]], out_root: s
                          f'{_fmt(None if worst is None else worst * 57.29577951308232)} | '
                          f'{_fmt(lag)} |')
         lines.append('')
-    lines += ['## All scenarios', '',
-              '| scenario | how | wall [s] | roll overshoot [%] | roll settling [s] | '
-              'roll RMS err [deg] | yaw RMS err [deg] | saturated [s] | report |',
-              '|---|---|---|---|---|---|---|---|---|']
+    if comparisons:
+        lines += comparison_section(comparisons, out_root)
+    if done:
+        lines += ['## All scenarios', '',
+                  '| scenario | how | wall [s] | roll overshoot [%] | roll settling [s] | '
+                  'roll RMS err [deg] | yaw RMS err [deg] | saturated [s] | report |',
+                  '|---|---|---|---|---|---|---|---|---|']
     for name, (scenario, results) in done.items():
         roll_rms = _metric(results, name, 'tracking.roll.rms_error')
         yaw_rms = _metric(results, name, 'tracking.yaw.rms_error')
@@ -234,7 +375,8 @@ def summary_report(done: dict[str, tuple[Scenario, dict[str, Any]]], out_root: s
             f'{_fmt(None if yaw_rms is None else yaw_rms * 57.29577951308232)} | '
             f'{_fmt(_metric(results, name, "saturation.time_saturated"))} | '
             f'[{name}/report.md]({name}/report.md) |')
-    lines += ['', '## Figures', '']
+    if done:
+        lines += ['', '## Figures', '']
     for name, (scenario, results) in done.items():
         for figure, path in results['figures'].items():
             if figure in ('step_roll', 'tracking', 'lyapunov', 'fuzzy_surfaces'):
@@ -244,10 +386,16 @@ def summary_report(done: dict[str, tuple[Scenario, dict[str, Any]]], out_root: s
     with open(report, 'w', encoding='utf-8') as stream:
         stream.write('\n'.join(lines) + '\n')
     with open(os.path.join(out_root, 'summary.json'), 'w', encoding='utf-8') as stream:
-        json.dump({name: {'scenario': scenario.path, 'how': results['how'],
-                          'wall_time': results['wall_time'],
-                          'metrics': results['runs'][name]}
-                   for name, (scenario, results) in done.items()}, stream, indent=2)
+        summary: dict[str, Any] = {
+            name: {'scenario': scenario.path, 'how': results['how'],
+                   'wall_time': results['wall_time'], 'metrics': results['runs'][name]}
+            for name, (scenario, results) in done.items()}
+        if comparisons:
+            summary['comparisons'] = {
+                name: {key: table[key] for key in ('laws', 'layouts', 'rows', 'notes', 'how',
+                                                   'wall_time', 'json', 'figures')}
+                for name, table in comparisons.items()}
+        json.dump(summary, stream, indent=2)
     return report
 
 
@@ -257,16 +405,26 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     raw = list(sys.argv[1:] if argv is None else argv)
     args = parse_arguments(raw)
     try:
-        scenarios = [load_scenario(path) for path in scenario_paths(args)]
+        single = scenario_paths(args, positional=not args.compare)
+        scenarios = [with_duration(load_scenario(path), args.duration) for path in single]
+        compared = ([with_duration(load_scenario(path), args.duration)
+                     for path in scenario_paths(args, listed_only=True)]
+                    if args.compare else [])
         os.makedirs(args.out, exist_ok=True)
         done: dict[str, tuple[Scenario, dict[str, Any]]] = {}
         for scenario in scenarios:
             done[scenario.name] = (scenario, run_one(scenario, args.out, args.in_process,
                                                      args.realtime, args.composed))
             print(f'{scenario.name}: {done[scenario.name][1]["report"]}')
-        if len(done) > 1 or args.paper:
+        comparisons: dict[str, dict[str, Any]] = {}
+        for scenario in compared:
+            comparisons[scenario.name] = run_comparison(
+                scenario, args.compare, args.out, args.in_process or args.compare_in_process,
+                args.realtime, args.composed)
+            print(f'{scenario.name}: comparison {comparisons[scenario.name]["report"]}')
+        if len(done) > 1 or args.paper or comparisons:
             command = 'run_scenario ' + ' '.join(raw)
-            print(f'report: {summary_report(done, args.out, command)}')
+            print(f'report: {summary_report(done, args.out, command, comparisons)}')
         return 0
     except (ScenarioError, VehicleFileError, RunnerError, BagReadError, OSError) as error:
         print(f'\nerror: {error}', file=sys.stderr)

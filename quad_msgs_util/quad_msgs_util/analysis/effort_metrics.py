@@ -1,11 +1,18 @@
 """
-Control-effort metrics: RMS/peak per axis and time spent in motor saturation.
+Control-effort metrics: RMS/peak/chattering per axis and time spent in motor saturation.
 
 Effort comes from ``control_effort`` (WrenchStamped: force.z = collective thrust [N], torque =
 body torques [N m]). Saturation comes from the motor voltages of ``motor_command`` compared to
 the vehicle's limits (passed in), or, without limits, from ``/diagnostics``: a status whose
 key/value pairs hold ``saturated`` (true/false, 1/0, yes/no) marks the time from that message
 to the next one.
+
+Chattering is measured by ONE definition, :func:`total_variation_rate`, used by the
+controller comparison and by tuning alike: the total variation of a signal per second,
+``sum_k |u[k+1] - u[k]| / (t[-1] - t[0])`` over the samples of the window, per axis
+(N m/s for torques). A smooth torque of amplitude A at frequency f scores about 4 A f; a
+torque that flips between +A and -A at every update of a loop at rate F scores 2 A F
+(the paper's fuzzy yaw torque: 0.0313 N m at 500 Hz, about 31 N m/s).
 """
 
 from __future__ import annotations
@@ -28,6 +35,8 @@ class AxisEffort:
     rms: float
     peak: float
     mean: float
+    #: chattering: total variation per second (:func:`total_variation_rate`), unit/s
+    total_variation_rate: float | None = None
 
 
 @dataclass
@@ -50,6 +59,34 @@ def _durations(t: np.ndarray) -> np.ndarray:
     return np.append(d, np.median(d))
 
 
+def total_variation_rate(
+    t: np.ndarray,
+    values: np.ndarray,
+    *,
+    t_start: float | None = None,
+) -> np.ndarray:
+    """
+    Chattering of each column: ``sum_k |u[k+1] - u[k]| / (t[-1] - t[0])`` from ``t_start`` on.
+
+    ``values`` is (n,) or (n, axes); samples with a non-finite value or time are left out
+    (their neighbours become adjacent). Returns one value per column (NaN where fewer than two
+    samples or no elapsed time remain). The one definition of chattering in this project.
+    """
+    t = np.asarray(t, dtype=float)
+    v = np.asarray(values, dtype=float)
+    column = v.ndim == 1
+    if column:
+        v = v[:, None]
+    sel = np.isfinite(t) if t_start is None else np.isfinite(t) & (t >= t_start)
+    out = np.full(v.shape[1], np.nan)
+    for j in range(v.shape[1]):
+        ok = sel & np.isfinite(v[:, j])
+        tj, vj = t[ok], v[ok, j]
+        if len(tj) >= 2 and tj[-1] > tj[0]:
+            out[j] = float(np.sum(np.abs(np.diff(vj))) / (tj[-1] - tj[0]))
+    return out
+
+
 def effort_metrics(
     t: np.ndarray,
     force: np.ndarray,
@@ -57,7 +94,11 @@ def effort_metrics(
     *,
     t_start: float | None = None,
 ) -> dict[str, AxisEffort]:
-    """Return RMS, peak |value| and mean of thrust and body torques from ``t_start`` on."""
+    """
+    Return RMS, peak |value|, mean and chattering of thrust and torques from ``t_start`` on.
+
+    Chattering is :func:`total_variation_rate` (N/s for thrust, N m/s for torques).
+    """
     t = np.asarray(t, dtype=float)
     sel = np.ones(len(t), dtype=bool) if t_start is None else t >= t_start
     cols = [np.asarray(force)[:, 2], *np.asarray(torque).T]
@@ -67,8 +108,10 @@ def effort_metrics(
         v = v[np.isfinite(v)]
         if not v.size:
             continue
+        tv = total_variation_rate(t, col, t_start=t_start)[0]
         out[name] = AxisEffort(name, float(np.sqrt(np.mean(v ** 2))), float(np.max(np.abs(v))),
-                               float(np.mean(v)))
+                               float(np.mean(v)),
+                               float(tv) if np.isfinite(tv) else None)
     return out
 
 

@@ -188,3 +188,69 @@ def write_figures(
         made['tracking'] = attitude_figure(runs, outdir / 'tracking.png', list(tracking_axes),
                                            'Tracking: ' + ' & '.join(tracking_axes))
     return {k: v for k, v in made.items() if v is not None}
+
+
+def comparison_attitude_figure(runs: Runs, path: Path, axes: Sequence[str] = AXES,
+                               title: str = 'Attitude per law') -> Path | None:
+    """
+    Overlay the attitude of every run on one set of axes per axis, the reference once.
+
+    The runs of a comparison fly one scenario, so they share the reference: it is drawn
+    from the first run that has one (dashed, black).
+    """
+    if not any(b.get('attitude') is not None for _, b in runs):
+        return None
+    fig = Figure(figsize=(8.0, 2.4 * len(axes) + 0.6))
+    subs = fig.subplots(len(axes), 1, sharex=True, squeeze=False)[:, 0]
+    ref_drawn = False
+    for k, (label, bag) in enumerate(runs):
+        ref = reference_series(bag)
+        att = bag.get('attitude')
+        for ax, name in zip(subs, axes):
+            j = AXES.index(name)
+            if ref is not None and not ref_drawn:
+                ax.plot(ref.t - bag.t0, ref['value'][:, j] * DEG, '--', color='k', lw=1.0,
+                        label='reference', **_ref_kwargs(ref))
+            if att is not None:
+                ax.plot(att.t - bag.t0, att['value'][:, j] * DEG,
+                        color=COLORS[k % len(COLORS)], lw=1.2, label=label)
+            ax.set_ylabel(f'{name} [deg]')
+            ax.grid(True, alpha=0.3)
+        ref_drawn = ref_drawn or ref is not None
+    subs[0].legend(loc='best', fontsize=8)
+    subs[0].set_title(title)
+    subs[-1].set_xlabel('time [s]')
+    return _save(fig, path)
+
+
+def comparison_torque_figure(runs: Runs, path: Path,
+                             title: str = 'Body torques per law') -> Path | None:
+    """Overlay the body torques (control_effort) of every run, one panel per axis."""
+    if not any(b.get('control_effort') is not None for _, b in runs):
+        return None
+    fig = Figure(figsize=(8.0, 6.6))
+    subs = fig.subplots(3, 1, sharex=True)
+    for k, (label, bag) in enumerate(runs):
+        s = bag.get('control_effort')
+        if s is None:
+            continue
+        for ax, col in zip(subs, s['torque'].T):
+            ax.plot(s.t - bag.t0, col, color=COLORS[k % len(COLORS)], lw=0.8, label=label,
+                    alpha=0.85)
+    for ax, name in zip(subs, ('tau_x [N m]', 'tau_y [N m]', 'tau_z [N m]')):
+        ax.set_ylabel(name)
+        ax.grid(True, alpha=0.3)
+    subs[0].legend(loc='best', fontsize=8)
+    subs[0].set_title(title)
+    subs[-1].set_xlabel('time [s]')
+    return _save(fig, path)
+
+
+def comparison_figures(runs: Runs, outdir: Path, *, axes: Sequence[str] = AXES,
+                       title: str = 'Attitude per law') -> dict[str, Path]:
+    """Write compare_attitude.png and compare_torque.png; return those written by name."""
+    outdir = Path(outdir)
+    made = {'compare_attitude': comparison_attitude_figure(runs, outdir / 'compare_attitude.png',
+                                                           axes, title),
+            'compare_torque': comparison_torque_figure(runs, outdir / 'compare_torque.png')}
+    return {k: v for k, v in made.items() if v is not None}

@@ -42,7 +42,8 @@ TABLE_ROWS: list[tuple[str, str, str]] = (
        for m in ('peak_error', 'peak_time', 'recovery_time', 'final_error')]
     + [('tracking', a, m) for a in AXES
        for m in ('rms_error', 'max_error', 'lag_xcorr', 'lag_phase')]
-    + [('effort', a, m) for a in ('thrust', 'tau_x', 'tau_y', 'tau_z') for m in ('rms', 'peak')]
+    + [('effort', a, m) for a in ('thrust', 'tau_x', 'tau_y', 'tau_z')
+       for m in ('rms', 'peak', 'total_variation_rate')]
     + [('saturation', '', m) for m in ('time_saturated', 'fraction')]
     + [('lyapunov', a, m) for a in AXES
        for m in ('fraction_positive_rate', 'max_positive_rate', 'decreased', 'monotonic')]
@@ -220,6 +221,8 @@ def metrics_table(runs: Mapping[str, Mapping[str, Any]],
         unit = UNITS.get(metric, 'rad' if metric in ANGLE_METRICS else '')
         if key.startswith('effort.'):
             unit = 'N' if '.thrust.' in key else 'N m'
+            if metric == 'total_variation_rate':
+                unit += '/s'
         name = f'{key} [{unit}]' if unit else key
         rows.append('| ' + ' | '.join([name, *(_fmt(c, metric) for c in cells)]) + ' |')
     head = ['metric', *runs, *(f'{r} (reference)' for r in flat_refs)]
@@ -257,7 +260,8 @@ def render_markdown(
         lines.append('')
     lines += ['Definitions: rise time 10–90 %, overshoot beyond the final value, settling '
               'into a 2 % band of the step (MATLAB stepinfo); tracking error r − y after the '
-              'initial transient; lag > 0 means the response is late. Values in SI units; '
+              'initial transient; lag > 0 means the response is late; total_variation_rate '
+              '(chattering) = sum |u[k+1] - u[k]| / duration per axis. Values in SI units; '
               'angles also in degrees.', '']
     return '\n'.join(lines)
 
