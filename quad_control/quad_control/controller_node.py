@@ -62,7 +62,7 @@ from quad_msgs_util.cdr_codec import decode_imu, JointStateEncoder
 from quad_msgs_util.conversions import (stamp_nanoseconds, time_from_nanoseconds,
                                         vector3_stamped, vector3_values, wrench_stamped)
 from quad_msgs_util.node_runtime import run_node, stops_quietly, ThrottledWarnings
-from quad_msgs_util.parameter_descriptors import descriptor
+from quad_msgs_util.parameter_declaration import as_given, declare_checked, leniently
 from quad_msgs_util.raw_input import MalformedMessage, read_raw
 from quad_plant.vehicle import default_vehicle_file, load_vehicle, VehicleFileError
 from rcl_interfaces.msg import SetParametersResult
@@ -174,33 +174,12 @@ class ControllerNode(Node):
         """
         Check every override against the table, then declare the table's parameters.
 
-        Overrides that are not the controller's (``attitude_sim`` gives the plant's to both
-        nodes) are left undeclared, as rclpy does without automatic declaration; rclpy's own
-        parameters (``use_sim_time``, the read-only ``start_type_description_service``) stay.
+        The controller's own parameters are checked strictly, the table laws' gains as a file
+        is (an integer for a float gain is taken as that float); rclpy's own are not checked.
         """
-        given = self.get_parameters_by_prefix('')
-        values = {}
-        for name, parameter in given.items():
-            if name in SPECS:
-                reason = check_value(SPECS[name], parameter.value)
-                if reason:
-                    raise ValueError(reason)
-                values[name] = parameter.value
-            elif name in LAW_SPECS:
-                try:  # an integer for a float gain is taken as that float
-                    values[name] = LAW_SPECS[name].check(parameter.value)
-                except ValueError as error:
-                    raise ValueError(f'parameter {cap(str(error))}') from None
-        for name in given:
-            if name != 'use_sim_time' and not self.describe_parameter(name).read_only:
-                self.undeclare_parameter(name)
-        # The values checked above, not rclpy's copy of the overrides (ignore_override).
-        for spec in CONTROLLER_PARAMETERS:
-            self.declare_parameter(spec.name, values.get(spec.name, spec.default),
-                                   descriptor(spec), ignore_override=True)
-        for spec in LAW_SPECS.values():
-            self.declare_parameter(spec.name, values.get(spec.name, spec.default),
-                                   descriptor(spec), ignore_override=True)
+        checks = {name: as_given(spec) for name, spec in SPECS.items()}
+        checks.update((name, leniently(spec, cap)) for name, spec in LAW_SPECS.items())
+        declare_checked(self, CONTROLLER_PARAMETERS + tuple(LAW_SPECS.values()), checks)
 
     def _check_parameters(self, parameters: list) -> SetParametersResult:
         """Check run-time changes (rclpy has checked type, range and read-only before)."""

@@ -43,7 +43,7 @@ from quad_msgs_util.cdr_codec import decode_joint_state, ImuEncoder, JointStateE
 from quad_msgs_util.conversions import (stamp_nanoseconds, time_from_nanoseconds,
                                         vector3_stamped)
 from quad_msgs_util.node_runtime import run_node, stops_quietly, ThrottledWarnings
-from quad_msgs_util.parameter_descriptors import descriptor
+from quad_msgs_util.parameter_declaration import as_given, declare_checked
 from quad_msgs_util.raw_input import MalformedMessage, read_raw
 from quad_plant.attitude import rotation_matrix
 from quad_plant.disturbance import DisturbanceSchedule, TorquePulse
@@ -149,21 +149,11 @@ class PlantNode(Node):
         """
         Check every override against the table, then declare the table's parameters.
 
-        Overrides that are not the plant's (``attitude_sim`` gives the controller's to both
-        nodes) are left undeclared, as rclpy does without automatic declaration; rclpy's own
-        parameters (``use_sim_time``, the read-only ``start_type_description_service``) stay.
+        Checked strictly, and rclpy's own parameters (``use_sim_time``,
+        ``start_type_description_service``) with them (CHECKED).
         """
-        given = self.get_parameters_by_prefix('')
-        for name, parameter in given.items():
-            if name in CHECKED:
-                reason = check_value(CHECKED[name], parameter.value)
-                if reason:
-                    raise ValueError(reason)
-        for name in given:
-            if name != 'use_sim_time' and not self.describe_parameter(name).read_only:
-                self.undeclare_parameter(name)
-        for spec in PLANT_PARAMETERS:
-            self.declare_parameter(spec.name, spec.default, descriptor(spec))
+        declare_checked(self, PLANT_PARAMETERS,
+                        {name: as_given(spec) for name, spec in CHECKED.items()})
 
     def _check_parameters(self, parameters: list) -> SetParametersResult:
         """Check run-time changes (rclpy has checked type, range, read-only before)."""
