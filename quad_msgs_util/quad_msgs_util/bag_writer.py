@@ -346,6 +346,16 @@ def _storage_files(path: Path) -> tuple[str, list[Path]]:
     return ('mcap', mcaps) if mcaps else ('sqlite3', dbs)
 
 
+def _bag_files(path: Path | str) -> tuple[Path, str, list[Path]]:
+    """Return the bag directory (``path`` or the file's), its storage and storage files."""
+    path = Path(path)
+    if path.is_file():
+        path = path.parent
+    if not path.is_dir():
+        raise BagWriterError(f'bag {path} does not exist')
+    return (path, *_storage_files(path))
+
+
 def recover(path: Path | str, *, force: bool = False,
             output: Path | str | None = None) -> RecoveryReport:
     """
@@ -360,12 +370,7 @@ def recover(path: Path | str, *, force: bool = False,
     recovered bag is written there and ``path`` is left as it is, apart from sqlite's
     rollback. Raises BagWriterError (BagDiskFullError when the disk is full).
     """
-    path = Path(path)
-    if path.is_file():
-        path = path.parent
-    if not path.is_dir():
-        raise BagWriterError(f'bag {path} does not exist')
-    storage, files = _storage_files(path)
+    path, storage, files = _bag_files(path)
     if output is None:
         meta = path / 'metadata.yaml'
         if meta.exists() and not force:
@@ -388,12 +393,7 @@ def recover(path: Path | str, *, force: bool = False,
 
 def recoverable_counts(path: Path | str) -> dict[str, int]:
     """Return per-topic counts of the messages :func:`recover` would keep (reads only)."""
-    path = Path(path)
-    if path.is_file():
-        path = path.parent
-    if not path.is_dir():
-        raise BagWriterError(f'bag {path} does not exist')
-    storage, files = _storage_files(path)
+    path, storage, files = _bag_files(path)
     stats = FileStats(path)
     for src in files:
         if storage == 'sqlite3':
