@@ -13,8 +13,15 @@ from typing import Any, Mapping, Optional, Sequence
 import numpy as np
 
 from quad_control.batched_lyapunov import wrap_angles
+from quad_control.batched_scalar_laws import parameters_key, per_vehicle_laws
 from quad_control.laws.lqr import LqrLaw
 from quad_plant.vehicle import VehicleParameters
+
+
+def _inertia_and_parameters(vehicle: VehicleParameters, values: Any) -> tuple:
+    """Key of an LqrLaw: its gains depend on the inertia as well as on the weights."""
+    return ((vehicle.inertia_xx, vehicle.inertia_yy, vehicle.inertia_zz),
+            parameters_key(vehicle, values))
 
 
 class BatchedLqrLaw:
@@ -24,20 +31,9 @@ class BatchedLqrLaw:
 
     def __init__(self, vehicles: Sequence[VehicleParameters],
                  parameters: Optional[Sequence[Optional[Mapping[str, Any]]]] = None) -> None:
-        n = len(vehicles)
-        if parameters is not None and len(parameters) != n:
-            raise ValueError(f'parameters: {len(parameters)} for {n} vehicles: must be one '
-                             '(or None) per vehicle')
-        laws: dict[tuple, LqrLaw] = {}
-        gains = []
-        for vehicle, values in zip(vehicles, parameters or [None] * n):
-            key = ((vehicle.inertia_xx, vehicle.inertia_yy, vehicle.inertia_zz),
-                   tuple(sorted((values or {}).items())))
-            if key not in laws:
-                laws[key] = LqrLaw(vehicle, values)
-            gains.append(laws[key].gains)
-        self.count = n
-        array = np.array(gains, dtype=np.float64)  # (N, axis, (angle, rate))
+        laws = per_vehicle_laws(vehicles, parameters, LqrLaw, _inertia_and_parameters)
+        self.count = len(vehicles)
+        array = np.array([law.gains for law in laws], dtype=np.float64)  # (N, axis, (angle, rate))
         self.angle_gains = array[:, :, 0].T.copy()
         self.rate_gains = array[:, :, 1].T.copy()
 

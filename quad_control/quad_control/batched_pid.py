@@ -16,6 +16,7 @@ from typing import Any, Mapping, Optional, Sequence
 import numpy as np
 
 from quad_control.batched_lyapunov import wrap_angles
+from quad_control.batched_scalar_laws import per_vehicle_laws
 from quad_control.laws.pid import MAX_STEP, PidLaw
 from quad_plant.vehicle import VehicleParameters
 
@@ -27,18 +28,8 @@ class BatchedPidLaw:
 
     def __init__(self, vehicles: Sequence[VehicleParameters],
                  parameters: Optional[Sequence[Optional[Mapping[str, Any]]]] = None) -> None:
-        n = len(vehicles)
-        if parameters is not None and len(parameters) != n:
-            raise ValueError(f'parameters: {len(parameters)} for {n} vehicles: must be one '
-                             '(or None) per vehicle')
-        laws: dict[tuple, PidLaw] = {}
-        chosen = []
-        for vehicle, values in zip(vehicles, parameters or [None] * n):
-            key = tuple(sorted((values or {}).items()))
-            if key not in laws:
-                laws[key] = PidLaw(vehicle, values)  # validates, one-line errors
-            chosen.append(laws[key])
-        self.count = n
+        chosen = per_vehicle_laws(vehicles, parameters, PidLaw)
+        self.count = len(vehicles)
 
         def rows(name: str) -> np.ndarray:
             return np.array([getattr(law, name) for law in chosen], dtype=np.float64).T.copy()
