@@ -12,10 +12,10 @@ from __future__ import annotations
 
 from typing import Mapping, Optional
 
+from quad_control.attitude_errors import angle_and_rate_errors
 from quad_control.fuzzy import FuzzySystem, load_fuzzy_controller_file
 from quad_control.reference import AttitudeReference
 from quad_control.state import AttitudeState
-from quad_plant.attitude import wrap_angle
 from quad_plant.vehicle import VehicleParameters
 
 
@@ -42,14 +42,8 @@ class FuzzyLyapunovLaw:
     def reset(self) -> None:
         """Stateless: nothing to reset on a switch to this law."""
 
-    def errors(self, state: AttitudeState, reference: AttitudeReference
-               ) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-        """(e, e_dot) per axis with the paper's partial model (angle rate = body rate)."""
-        e = (state.roll - reference.roll, state.pitch - reference.pitch,
-             wrap_angle(state.yaw - reference.yaw))
-        e_dot = (state.p - reference.roll_rate, state.q - reference.pitch_rate,
-                 state.r - reference.yaw_rate)
-        return e, e_dot
+    #: (e, e_dot) per axis with the paper's partial model (angle rate = body rate).
+    errors = staticmethod(angle_and_rate_errors)
 
     def inputs(self, state: AttitudeState,
                reference: AttitudeReference) -> tuple[float, float, float]:

@@ -29,10 +29,10 @@ from __future__ import annotations
 from typing import Any, Mapping, Optional
 
 import numpy as np
+from quad_control.attitude_errors import angle_and_rate_errors
 from quad_control.laws.parameters import AXES, defaults, gain, per_axis, validated
 from quad_control.reference import AttitudeReference
 from quad_control.state import AttitudeState
-from quad_plant.attitude import wrap_angle
 from quad_plant.vehicle import VehicleParameters
 
 _DEFAULTS = {  # (q_angle [1/rad^2], q_rate [1/(rad/s)^2], r_torque [1/(N m)^2])
@@ -96,14 +96,8 @@ class LqrLaw:
                             for i in range(3))
         self.closed_loop_poles = np.linalg.eigvals(self.a - self.b @ self.k)
 
-    def state_vector(self, state: AttitudeState, reference: AttitudeReference
-                     ) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-        """Return the angle errors (yaw wrapped) and rate errors of x."""
-        e = (state.roll - reference.roll, state.pitch - reference.pitch,
-             wrap_angle(state.yaw - reference.yaw))
-        e_dot = (state.p - reference.roll_rate, state.q - reference.pitch_rate,
-                 state.r - reference.yaw_rate)
-        return e, e_dot
+    #: Return the angle errors (yaw wrapped) and rate errors of x.
+    state_vector = staticmethod(angle_and_rate_errors)
 
     def torques(self, state: AttitudeState,
                 reference: AttitudeReference) -> tuple[float, float, float]:
