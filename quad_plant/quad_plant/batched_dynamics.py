@@ -31,7 +31,7 @@ from quad_plant.aerodynamics import hover_coefficients, MIN_TIP_SPEED
 from quad_plant.attitude import quaternion_from_euler
 from quad_plant.disturbance import TorquePulse
 from quad_plant.dynamics import LAYOUTS
-from quad_plant.simulation import MODES
+from quad_plant.simulation import MODES, StepClock
 from quad_plant.vehicle import VehicleParameters
 
 LAYOUT = LAYOUTS['quaternion']
@@ -179,7 +179,7 @@ class BatchedInflow:
                 c_q * self.density * self.area * self.radius3)
 
 
-class BatchedSimulation:
+class BatchedSimulation(StepClock):
     """N quadrotor plants advanced together by fixed RK4 steps, zero-order hold on voltages."""
 
     def __init__(self, vehicles: Sequence[VehicleParameters], mode: str = 'attitude',
@@ -230,24 +230,6 @@ class BatchedSimulation:
         self._probe = np.empty((rows, n))
         self._t1, self._t2, self._t3, self._jo = (np.empty(n) for _ in range(4))
         self._s, self._m4 = np.empty((4, n)), np.empty((4, n))
-
-    @property
-    def time(self) -> float:
-        """Return the simulated time [s], whole physics steps (as Simulation.time)."""
-        return self.steps * self.physics_step
-
-    @property
-    def time_ns(self) -> int:
-        """Return the simulated time in integer nanoseconds (as Simulation.time_ns)."""
-        return round(self.steps * self.physics_step * 1e9)
-
-    def steps_for(self, duration: float) -> int:
-        """Physics steps in ``duration``; it must be a whole positive multiple."""
-        count = round(duration / self.physics_step)
-        if count < 1 or abs(count * self.physics_step - duration) > 1e-9 * max(1.0, duration):
-            raise ValueError(f'duration = {duration}: must be a positive multiple of the '
-                             f'physics step {self.physics_step}')
-        return count
 
     @property
     def quaternions(self) -> np.ndarray:

@@ -51,7 +51,37 @@ class PlantState:
     drag_coefficient: float
 
 
-class Simulation:
+class StepClock:
+    """
+    The clock of a plant advanced by fixed physics steps (scalar and batched alike).
+
+    A subclass sets ``physics_step`` [s] and counts ``steps``; the time is computed from the
+    count, so it never drifts and both plants stamp the very same times.
+    """
+
+    physics_step: float
+    steps: int
+
+    @property
+    def time(self) -> float:
+        """Return the simulated time [s], counted in whole physics steps so it never drifts."""
+        return self.steps * self.physics_step
+
+    @property
+    def time_ns(self) -> int:
+        """Return the simulated time in integer nanoseconds: the stamp of the plant's messages."""
+        return round(self.steps * self.physics_step * 1e9)
+
+    def steps_for(self, duration: float) -> int:
+        """Return the number of physics steps in ``duration``; it must be a whole multiple."""
+        count = round(duration / self.physics_step)
+        if count < 1 or abs(count * self.physics_step - duration) > 1e-9 * max(1.0, duration):
+            raise ValueError(f'duration = {duration}: must be a positive multiple of the '
+                             f'physics step {self.physics_step}')
+        return count
+
+
+class Simulation(StepClock):
     """Quadrotor plant advanced by fixed RK4 steps with a zero-order hold on voltages."""
 
     def __init__(self, vehicle: VehicleParameters, mode: str = 'attitude',
@@ -102,24 +132,6 @@ class Simulation:
         self.steps = 0
         self.disturbances = DisturbanceSchedule()
         self.disturbance: tuple[float, float, float] = (0.0, 0.0, 0.0)
-
-    @property
-    def time(self) -> float:
-        """Return the simulated time [s], counted in whole physics steps so it never drifts."""
-        return self.steps * self.physics_step
-
-    @property
-    def time_ns(self) -> int:
-        """Return the simulated time in integer nanoseconds: the stamp of the plant's messages."""
-        return round(self.steps * self.physics_step * 1e9)
-
-    def steps_for(self, duration: float) -> int:
-        """Return the number of physics steps in ``duration``; it must be a whole multiple."""
-        count = round(duration / self.physics_step)
-        if count < 1 or abs(count * self.physics_step - duration) > 1e-9 * max(1.0, duration):
-            raise ValueError(f'duration = {duration}: must be a positive multiple of the '
-                             f'physics step {self.physics_step}')
-        return count
 
     def advance(self, voltages: Sequence[float], duration: float) -> None:
         """Hold ``voltages`` [V] for ``duration`` seconds of simulated time."""
