@@ -18,7 +18,8 @@ The controller now takes the trajectory topic raw and reads it here:
 Layout: classic CDR (XCDR1), either byte order, primitives aligned to their size from the end
 of the 4-byte encapsulation header, empty sequences not aligned (what Fast DDS and rclpy
 write). Bytes that are no such message raise :class:`TrajectoryCdrError` and the caller may
-fall back to rclpy's deserializer (XCDR2) within a byte budget. Pure: numpy and struct only.
+fall back to rclpy's deserializer (XCDR2) within a byte budget. Pure: numpy, struct and the
+standard-library quad_msgs_util.cdr_bytes (its alignment and uint32 reader) only.
 """
 
 from __future__ import annotations
@@ -27,8 +28,8 @@ import struct
 from typing import NamedTuple, Optional
 
 import numpy as np
+from quad_msgs_util.cdr_bytes import BYTE_ORDERS, CdrError, padding, read_uint32
 
-_ORDER = {0: '>', 1: '<'}
 #: A point's four sequences (positions, velocities, accelerations, effort), then its Duration.
 FIELDS = ('positions', 'velocities', 'accelerations', 'effort')
 MAX_JOINT_NAMES = 3  # roll, pitch, yaw: any more cannot be valid
@@ -36,7 +37,7 @@ MAX_NAME_BYTES = 256  # a joint name longer than this is not roll/pitch/yaw eith
 MIN_POINT_BYTES = 24  # four sequence lengths and a Duration
 
 
-class TrajectoryCdrError(ValueError):
+class TrajectoryCdrError(CdrError):
     """Bytes that are not a classic-CDR JointTrajectory (the caller may try rclpy's reader)."""
 
 
@@ -64,23 +65,17 @@ class TrajectoryArrays(NamedTuple):
     velocities: np.ndarray  # (N, len(velocities)): width 0 when the points carry none
 
 
-def _pad(position: int, size: int) -> int:
-    return -(position - 4) % size
-
-
-def _u32(order: str, data: bytes, position: int) -> int:
+def _u32(order: str, data: bytes, position: int) -> tuple[int, int]:
+    """Read the aligned uint32 at ``position``; return it and the end (TrajectoryCdrError)."""
     try:
-        return struct.unpack_from(f'{order}I', data, position)[0]
-    except struct.error:
-        raise TrajectoryCdrError(f'JointTrajectory of {len(data)} bytes: truncated at byte '
-                                 f'{position}') from None
+        return read_uint32(order, data, position, 'JointTrajectory')
+    except CdrError as error:
+        raise TrajectoryCdrError(str(error)) from None
 
 
 def _skip_string(order: str, data: bytes, position: int) -> tuple[int, bytes]:
     """Return the end of the CDR string at ``position`` and its first MAX_NAME_BYTES bytes."""
-    position += _pad(position, 4)
-    length = _u32(order, data, position)
-    position += 4
+    length, position = _u32(order, data, position)
     if length < 1 or position + length > len(data):
         raise TrajectoryCdrError(f'JointTrajectory string of {length} bytes at byte '
                                  f'{position}: beyond the {len(data)}-byte message')
@@ -93,14 +88,14 @@ def _layout(lengths: tuple[int, int, int, int], start: int
     position = start
     length_at, data_at = [], []
     for count in lengths:
-        position += _pad(position, 4)
+        position += padding(position, 4)
         length_at.append(position - start)
         position += 4
         if count:
-            position += _pad(position, 8)
+            position += padding(position, 8)
         data_at.append(position - start)
         position += 8 * count
-    position += _pad(position, 4)
+    position += padding(position, 4)
     duration_at = position - start
     return length_at, data_at, duration_at, duration_at + 8
 
@@ -113,15 +108,13 @@ def read_header(data: bytes, max_points: int) -> tuple[str, int, list[str], int,
     than MAX_JOINT_NAMES names (their count is all that is read), TrajectoryCdrError for
     bytes that are not classic CDR.
     """
-    if len(data) < 16 or data[0] != 0 or data[1] not in _ORDER:
+    if len(data) < 16 or data[0] != 0 or data[1] not in BYTE_ORDERS:
         raise TrajectoryCdrError(f'not classic CDR: encapsulation '
                                  f'{bytes(data[:4]).hex() or "missing"} (want 0000 or 0001)')
-    order = _ORDER[data[1]]
+    order = BYTE_ORDERS[data[1]]
     sec, nanosec = struct.unpack_from(f'{order}iI', data, 4)
     position, _ = _skip_string(order, data, 12)  # frame_id
-    position += _pad(position, 4)
-    count = _u32(order, data, position)
-    position += 4
+    count, position = _u32(order, data, position)
     if count > MAX_JOINT_NAMES:
         raise IrregularPoints(f'{count} joint names: must be distinct names from roll, '
                               'pitch, yaw')
@@ -129,9 +122,7 @@ def read_header(data: bytes, max_points: int) -> tuple[str, int, list[str], int,
     for _ in range(count):
         position, raw = _skip_string(order, data, position)
         names.append(raw.decode('utf-8', 'replace'))
-    position += _pad(position, 4)
-    points = _u32(order, data, position)
-    position += 4
+    points, position = _u32(order, data, position)
     if points > max_points:
         raise TrajectoryTooLarge(points, max_points)
     if points * MIN_POINT_BYTES > len(data) - position:
@@ -145,14 +136,12 @@ def _first_lengths(order: str, data: bytes, start: int) -> tuple[int, int, int, 
     lengths: list[int] = []
     position = start
     for _ in FIELDS:
-        position += _pad(position, 4)
-        count = _u32(order, data, position)
-        position += 4
+        count, position = _u32(order, data, position)
         if count > len(data):
             raise TrajectoryCdrError(f'JointTrajectory sequence of {count} doubles at byte '
                                      f'{position}: beyond the {len(data)}-byte message')
         if count:
-            position += _pad(position, 8)
+            position += padding(position, 8)
         position += 8 * count
         lengths.append(count)
     return tuple(lengths)  # type: ignore[return-value]
