@@ -677,7 +677,9 @@ def trajectory_messages(draw: Any) -> Any:
     message = JointTrajectory()
     message.header.stamp.sec = draw(st.integers(-2**31, 2**31 - 1))
     message.header.stamp.nanosec = draw(st.integers(0, 2**32 - 1))
-    text = st.text(st.characters(blacklist_characters='\x00'), max_size=9)  # C strings
+    # C strings of UTF-8: no NUL, no lone surrogate (rclpy cannot serialize one at all)
+    text = st.text(st.characters(blacklist_characters='\x00', blacklist_categories=('Cs',)),
+                   max_size=9)
     message.header.frame_id = draw(text)
     message.joint_names = draw(st.lists(text, max_size=3))
     widths = draw(st.tuples(*[st.integers(0, 4)] * 4))
