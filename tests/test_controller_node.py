@@ -38,6 +38,7 @@ import time
 from typing import Any, Iterator, Sequence
 
 from hypothesis import given, HealthCheck, settings, strategies as st
+from node_harness import capture, LogCapture
 import pytest
 import ros_processes
 
@@ -55,14 +56,7 @@ def controller(domain_id: int, **parameters: Any) -> Iterator[Any]:
     import rclpy
     from quad_control.controller_node import ControllerNode, make_controller
     from rclpy.parameter import Parameter
-    from rclpy.publisher import Publisher
-    from rclpy.serialization import deserialize_message
-    lines: list[tuple[str, str]] = []
-
-    class Log:
-        def __getattr__(self, level: str) -> Any:
-            return lambda text, **_: lines.append((level, text)) or True
-    log = Log()
+    log = LogCapture()
     context = rclpy.context.Context()
     rclpy.init(context=context, domain_id=domain_id)
     try:
@@ -75,17 +69,8 @@ def controller(domain_id: int, **parameters: Any) -> Iterator[Any]:
         raise
     finally:
         del ControllerNode.get_logger
-    node.published = []
-    node.log = lines
-    for publisher in list(vars(node).values()):
-        if isinstance(publisher, Publisher):
-            def keep(message: Any, topic: str = publisher.topic_name,
-                     msg_type: Any = publisher.msg_type) -> None:
-                if isinstance(message, bytes):
-                    message = deserialize_message(message, msg_type)
-                node.published.append((topic, message))
-            publisher.publish = keep
-            publisher.get_subscription_count = lambda: 1
+    node.published = capture(node)
+    node.log = log.lines
     node.get_logger = lambda: log
     try:
         yield node

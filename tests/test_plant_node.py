@@ -25,6 +25,7 @@ import math
 import time
 from typing import Any, Iterator
 
+from node_harness import capture, LogCapture
 import pytest
 
 pytestmark = pytest.mark.integration
@@ -53,39 +54,6 @@ def plant(ros_domain_id: int, **parameters: Any) -> Iterator[Any]:
             node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
-
-
-def capture(node: Any) -> list[tuple[str, Any]]:
-    """Replace every publisher's publish (kept, deserialized); report one subscriber each."""
-    from rclpy.publisher import Publisher
-    from rclpy.serialization import deserialize_message
-    kept: list[tuple[str, Any]] = []
-    for publisher in list(vars(node).values()):
-        if isinstance(publisher, Publisher):
-            def keep(message: Any, topic: str = publisher.topic_name,
-                     msg_type: Any = publisher.msg_type) -> None:
-                if isinstance(message, bytes):
-                    message = deserialize_message(message, msg_type)
-                kept.append((topic, message))
-            publisher.publish = keep
-            publisher.get_subscription_count = lambda: 1
-    return kept
-
-
-class LogCapture:
-    """Stands in for a node's logger; keeps (level, text)."""
-
-    def __init__(self) -> None:
-        self.lines: list[tuple[str, str]] = []
-
-    def __getattr__(self, level: str) -> Any:
-        def log(text: str, **_: Any) -> bool:
-            self.lines.append((level, text))
-            return True
-        return log
-
-    def find(self, text: str, level: str = '') -> list[str]:
-        return [line for lv, line in self.lines if text in line and level in (lv, '')]
 
 
 def take(node: Any, topic: str) -> list[Any]:

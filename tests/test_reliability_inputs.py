@@ -202,22 +202,6 @@ class Capture:
         return [m for t, m in self.messages if t.endswith(topic)]
 
 
-class LogCapture:
-    """Stands in for a node's logger; keeps (level, text)."""
-
-    def __init__(self) -> None:
-        self.lines: list[tuple[str, str]] = []
-
-    def __getattr__(self, level: str) -> Any:
-        def log(text: str, **_: Any) -> bool:
-            self.lines.append((level, text))
-            return True
-        return log
-
-    def find(self, text: str) -> list[str]:
-        return [line for _, line in self.lines if text in line]
-
-
 def non_finite(message: Any, path: str = '') -> list[str]:
     """Paths of every float field (nested, in arrays) of ``message`` that is NaN or Inf."""
     bad = []
