@@ -202,16 +202,18 @@ def run_in_process(scenario: Scenario, bag_path: str) -> None:
     write_log_bag(log, bag_path)
 
 
-def analyse(scenario: Scenario, bag_path: str, outdir: str) -> dict[str, Any]:
-    """Metrics, figures and report of one scenario."""
+def analyse(scenario: Scenario, bag_path: str, outdir: str,
+            figures: bool = True) -> dict[str, Any]:
+    """Metrics, figures (unless ``figures`` is False) and report of one scenario."""
     from quad_msgs_util.analysis import analyze_bags
     motor = load_vehicle(scenario.controller_vehicle_file).motor
     paper = {'paper': dict(scenario.paper)} if scenario.paper else None
     results = analyze_bags([bag_path], outdir, paper, labels=[scenario.name],
                            mode=scenario.analysis, transient=scenario.transient,
                            voltage_limits=(motor.voltage_min, motor.voltage_max),
-                           title=f'{scenario.name}: {scenario.description}')
-    if scenario.controller == 'fuzzy':
+                           title=f'{scenario.name}: {scenario.description}',
+                           figures=figures)
+    if scenario.controller == 'fuzzy' and figures:
         from quad_control.surface_figure import write_surface_figure
         systems = load_fuzzy_controller_file(scenario.fuzzy_file or default_fuzzy_file())
         results['figures']['fuzzy_surfaces'] = write_surface_figure(
@@ -220,7 +222,7 @@ def analyse(scenario: Scenario, bag_path: str, outdir: str) -> dict[str, Any]:
 
 
 def run_one(scenario: Scenario, out_root: str, in_process: bool,
-            realtime: bool, composed: bool = False) -> dict[str, Any]:
+            realtime: bool, composed: bool = False, figures: bool = True) -> dict[str, Any]:
     """Run, record and analyse one scenario; return its analysis results."""
     outdir = os.path.join(out_root, scenario.name)
     prepare_outdir(outdir)
@@ -239,7 +241,7 @@ def run_one(scenario: Scenario, out_root: str, in_process: bool,
                     progress=progress_bar, composed=composed).run()
     wall = time.monotonic() - started
     sys.stderr.write(f'\n  done in {wall:.1f} s wall; analysing {bag_path}\n')
-    results = analyse(scenario, bag_path, outdir)
+    results = analyse(scenario, bag_path, outdir, figures)
     results['wall_time'] = wall
     results['how'] = how
     return results
@@ -260,18 +262,21 @@ def run_comparison(scenario: Scenario, laws: Sequence[str], out_root: str, in_pr
     bags: dict[str, str] = {}
     layouts: dict[str, str] = {}
     walls: dict[str, float] = {}
+    metrics: dict[str, Any] = {}
     how = ''
     for law in laws:
         variant = law_variant(scenario, law)
-        results = run_one(variant, root, in_process, realtime, composed)
+        # per-run figures left out: the comparison's overlays show every run
+        results = run_one(variant, root, in_process, realtime, composed, figures=False)
         bags[law] = os.path.join(root, variant.name, 'bag')
         layouts[law] = lyapunov_layout(variant.controller)
         walls[law] = results['wall_time']
+        metrics[law] = results['runs'][variant.name]
         how = results['how']
     motor = load_vehicle(scenario.controller_vehicle_file).motor
     table = compare_bags(bags, root, layouts, scenario=scenario.name, mode=scenario.analysis,
                          transient=scenario.transient,
-                         voltage_limits=(motor.voltage_min, motor.voltage_max))
+                         voltage_limits=(motor.voltage_min, motor.voltage_max), runs=metrics)
     table.update(how=how, dir=root, wall_time=walls, duration=scenario.duration,
                  description=scenario.description)
     return table
@@ -290,7 +295,8 @@ def comparison_section(comparisons: dict[str, dict[str, Any]], out_root: str) ->
                   + (' (in-process: the same plant and controller code without DDS; over '
                      'DDS in lockstep the runs are bit-identical, '
                      'tests/test_lockstep_equivalence.py)' if how == 'in-process' else '')
-                  + f'; wall time {sum(table["wall_time"].values()):.1f} s.', '',
+                  + f'; simulation wall time {sum(table["wall_time"].values()):.1f} s '
+                  '(analysis not included).', '',
                   table['markdown']]
         for figure, path in table['figures'].items():
             rel = os.path.relpath(path, out_root)

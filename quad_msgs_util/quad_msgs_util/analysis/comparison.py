@@ -208,9 +208,14 @@ def _update_rate(t: np.ndarray) -> Optional[float]:
 def compare_bags(bags: Mapping[str, str], outdir: Path | str, layouts: Mapping[str, str], *,
                  scenario: str = '', mode: str = 'auto', transient: float = 1.0,
                  voltage_limits: tuple[float, float] | None = None,
-                 axes: Sequence[str] = AXES) -> dict[str, Any]:
+                 axes: Sequence[str] = AXES,
+                 runs: Optional[Mapping[str, Mapping[str, Any]]] = None) -> dict[str, Any]:
     """
     Compare the recordings ``{law: bag path}``; write comparison.md/.json and the figures.
+
+    ``runs``: the metrics of each law's recording when the caller has them already
+    (:func:`analyze_series` with the same settings; run_scenario's per-run analysis), so
+    they are not computed twice; the bags are then read for the figures only.
 
     Returns the table dict plus ``'figures'`` and ``'markdown'`` (the table's text) and the
     paths written under ``'report'`` and ``'json'``. Raises BagReadError for unreadable bags.
@@ -218,9 +223,10 @@ def compare_bags(bags: Mapping[str, str], outdir: Path | str, layouts: Mapping[s
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     series = {law: read_bag_series(path) for law, path in bags.items()}
-    runs = {law: analyze_series(bag, mode=mode, transient=transient,
-                                voltage_limits=voltage_limits)
-            for law, bag in series.items()}
+    if runs is None:
+        runs = {law: analyze_series(bag, mode=mode, transient=transient,
+                                    voltage_limits=voltage_limits)
+                for law, bag in series.items()}
     rates = {}
     for law, bag in series.items():
         effort = bag.get('control_effort')
