@@ -42,6 +42,7 @@ import xml.etree.ElementTree as ElementTree
 import dds_profile
 import pytest
 import ros_processes
+from veth_namespaces import VethNamespaces
 
 launcher = ros_processes.launcher  # fixture
 
@@ -51,38 +52,14 @@ START_TIMEOUT = 60.0
 XMLNS = '{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}'
 
 
-def _ip(*args: str) -> None:
-    subprocess.run(['ip', *args], check=True, capture_output=True, text=True, timeout=30)
-
-
-class TwoNamespaces:
+class TwoNamespaces(VethNamespaces):
     """Network namespaces "ours" and "outside" joined by a veth pair."""
 
     def __init__(self) -> None:
-        tag = f'{os.getpid() % 100000}'
-        self.ours, self.outside = f'qdc{tag}o', f'qdc{tag}x'
-        self.ours_if, self.outside_if = f'qdc{tag}a', f'qdc{tag}b'
-        subnet = os.getpid() % 64 * 4  # 10.201.0.<subnet>/30, inside the namespaces only
-        self.ours_ip, self.outside_ip = f'10.201.0.{subnet + 1}', f'10.201.0.{subnet + 2}'
-        self.created: list[str] = []
-
-    def create(self) -> None:
-        for ns in (self.ours, self.outside):
-            _ip('netns', 'add', ns)
-            self.created.append(ns)
-        _ip('link', 'add', self.ours_if, 'type', 'veth', 'peer', 'name', self.outside_if)
-        for ns, interface, address in ((self.ours, self.ours_if, self.ours_ip),
-                                       (self.outside, self.outside_if, self.outside_ip)):
-            _ip('link', 'set', interface, 'netns', ns)
-            _ip('-n', ns, 'addr', 'add', f'{address}/30', 'dev', interface)
-            _ip('-n', ns, 'link', 'set', 'lo', 'up')
-            _ip('-n', ns, 'link', 'set', interface, 'up')
-
-    def delete(self) -> None:
-        """Delete the namespaces (the veth pair goes with them)."""
-        for ns in self.created:
-            subprocess.run(['ip', 'netns', 'del', ns], capture_output=True, timeout=30)
-        self.created = []
+        super().__init__(('qdc{tag}o', 'qdc{tag}x'), ('qdc{tag}a', 'qdc{tag}b'), '10.201.0')
+        self.ours, self.outside = self.namespaces
+        self.ours_if, self.outside_if = self.interfaces
+        self.ours_ip, self.outside_ip = self.addresses
 
     def in_ours(self, argv: list[str]) -> list[str]:
         return ['ip', 'netns', 'exec', self.ours, *argv]

@@ -30,7 +30,6 @@ from pathlib import Path
 import re
 import shutil
 import signal
-import subprocess
 import time
 from typing import Any
 
@@ -38,6 +37,7 @@ import dds_profile
 import numpy as np
 import pytest
 import ros_processes
+from veth_namespaces import ip, VethNamespaces
 
 pytestmark = pytest.mark.integration
 launcher = ros_processes.launcher  # fixture
@@ -47,10 +47,6 @@ RATE = 100.0  # Hz plant publish rate
 START_TIMEOUT = 60.0
 
 
-def _ip(*args: str) -> None:
-    subprocess.run(['ip', *args], check=True, capture_output=True, text=True, timeout=30)
-
-
 def log_time(line: str) -> float:
     """Wall time [s] of a ROS log line ``[INFO] [1797063307.749687560] [node]: ...``."""
     match = re.search(r'\[(\d+\.\d+)\]', line)
@@ -58,42 +54,20 @@ def log_time(line: str) -> float:
     return float(match.group(1))
 
 
-class VethPair:
+class VethPair(VethNamespaces):
     """Two network namespaces joined by a veth pair; ``cut``/``restore`` the link."""
 
     def __init__(self) -> None:
-        tag = f'{os.getpid() % 100000}'
-        self.plant_ns, self.controller_ns = f'qrel{tag}p', f'qrel{tag}c'
-        self.plant_if, self.controller_if = f'qr{tag}p', f'qr{tag}c'
-        subnet = os.getpid() % 64 * 4  # 10.200.0.<subnet>/30, inside the namespaces only
-        self.plant_ip, self.controller_ip = f'10.200.0.{subnet + 1}', f'10.200.0.{subnet + 2}'
-        self.created: list[str] = []
-
-    def create(self) -> None:
-        for ns in (self.plant_ns, self.controller_ns):
-            _ip('netns', 'add', ns)
-            self.created.append(ns)
-        _ip('link', 'add', self.plant_if, 'type', 'veth', 'peer', 'name', self.controller_if)
-        _ip('link', 'set', self.plant_if, 'netns', self.plant_ns)
-        _ip('link', 'set', self.controller_if, 'netns', self.controller_ns)
-        for ns, interface, address in ((self.plant_ns, self.plant_if, self.plant_ip),
-                                       (self.controller_ns, self.controller_if,
-                                        self.controller_ip)):
-            _ip('-n', ns, 'addr', 'add', f'{address}/30', 'dev', interface)
-            _ip('-n', ns, 'link', 'set', 'lo', 'up')
-            _ip('-n', ns, 'link', 'set', interface, 'up')
+        super().__init__(('qrel{tag}p', 'qrel{tag}c'), ('qr{tag}p', 'qr{tag}c'), '10.200.0')
+        self.plant_ns, self.controller_ns = self.namespaces
+        self.plant_if, self.controller_if = self.interfaces
+        self.plant_ip, self.controller_ip = self.addresses
 
     def cut(self) -> None:
-        _ip('-n', self.plant_ns, 'link', 'set', self.plant_if, 'down')
+        ip('-n', self.plant_ns, 'link', 'set', self.plant_if, 'down')
 
     def restore(self) -> None:
-        _ip('-n', self.plant_ns, 'link', 'set', self.plant_if, 'up')
-
-    def delete(self) -> None:
-        """Delete the namespaces (the veth pair goes with them)."""
-        for ns in self.created:
-            subprocess.run(['ip', 'netns', 'del', ns], capture_output=True, timeout=30)
-        self.created = []
+        ip('-n', self.plant_ns, 'link', 'set', self.plant_if, 'up')
 
     def argv(self, ns: str, argv: list[str]) -> list[str]:
         return ['ip', 'netns', 'exec', ns, *argv]
