@@ -73,6 +73,21 @@ class RosProcess(ChildProcess):
             pytest.fail(f'{self.name} did not exit within {timeout:g} s\n{self.describe()}')
         return code
 
+    def assert_parameter_refused(self, name: str, label: str, timeout: float = 60.0) -> None:
+        """
+        Wait for the exit of a start with a bad parameter: 2, one stderr line, no traceback.
+
+        The line must start ``error: parameter <name>``; ``label`` names the case in the
+        printed exit code and lines.
+        """
+        code = self.wait(timeout)
+        lines = [line for line in self.stderr.splitlines() if line.strip()]
+        print(f'{label}: exit {code}: {lines}')
+        assert code == 2, self.describe()
+        assert len(lines) == 1 and lines[0].startswith(f'error: parameter {name}'), \
+            self.describe()
+        assert 'Traceback' not in self.text(), self.describe()
+
 
 class Launcher:
     """Starts a test's processes; :meth:`stop_all` ends every one (the fixture calls it)."""

@@ -714,15 +714,10 @@ def test_hostile_files_at_startup_are_one_line_exit_2(launcher: Any, install_exe
     })
     processes = {what: launcher.start(what, [install_exe(pkg, exe), '--ros-args', '-p', param])
                  for what, (pkg, exe, param, _) in cases.items()}  # all at once: ~3 s
-    for what, (_, exe, param, name) in cases.items():
+    for what, (*_, name) in cases.items():
         process = processes[what]
-        code = process.wait(60.0)
-        lines = [line for line in process.stderr.splitlines() if line.strip()]
-        print(f'{what}: exit {code}: {lines}')
-        assert code == 2, process.describe()
-        assert len(lines) == 1 and lines[0].startswith(f'error: parameter {name}'), \
-            process.describe()
-        assert 'Traceback' not in process.text() and SECRET not in process.text()
+        process.assert_parameter_refused(name, what)
+        assert SECRET not in process.text()
         assert 'root:' not in process.text() and 'laugh' not in process.text()
 
 

@@ -388,14 +388,7 @@ def test_bad_startup_parameters_one_line_exit_2(launcher: Any, install_exe: Any,
         processes[what] = launcher.start(what, [install_exe(pkg, exe), '--ros-args', '-p',
                                                 param])
     for what, (exe, param, name) in cases.items():
-        process = processes[what]
-        code = process.wait(60.0)
-        lines = [line for line in process.stderr.splitlines() if line.strip()]
-        print(f'{exe} -p {param}: exit {code}: {lines}')
-        assert code == 2, process.describe()
-        assert len(lines) == 1 and lines[0].startswith(f'error: parameter {name}'), \
-            process.describe()
-        assert 'Traceback' not in process.text(), process.describe()
+        processes[what].assert_parameter_refused(name, f'{exe} -p {param}')
 
 
 @pytest.mark.integration
