@@ -46,6 +46,7 @@ VEHICLE_FILE = os.path.join(INSTALL_DIR, 'quad_plant', 'share', 'quad_plant', 'c
 CLI_LOST = ('the trajectory CLI exited 0 and printed "sent", but the controller never got the '
             'message: one-shot publish to a best-effort reader before it matched the writer '
             '(quad_msgs_util.one_shot.publish_when_matched)')
+SEND_ATTEMPTS = 3  # copies of the setpoint sent until the controller logs it
 RUN_TIMEOUT = 120.0  # wall seconds for a 5 s lockstep run (takes ~10 s on a loaded 2-core box)
 
 
@@ -161,11 +162,20 @@ def test_lockstep_setpoint_matches_in_process(launcher: Launcher, probe: Probe,
     message = Vector3Stamped()
     message.vector.x = ROLL_SETPOINT
 
+    accepted = r'setpoint accepted: roll 0\.350000 pitch 0\.000000'
+
     def send(controller: Any) -> None:
+        # The controller's setpoint reader is best effort, and a message sent just after the
+        # writer matched can be dropped before the reader has matched the writer (seen once in
+        # a full run at load 3). The plant does not step before the reference is in, so a
+        # second copy of the same setpoint changes nothing: resend until it is taken.
         mark = controller.mark()
+        for _ in range(SEND_ATTEMPTS - 1):
+            probe.publish_when_matched(publisher, message, 30.0, details=controller.describe)
+            if controller.first_line(accepted, 5.0, mark, probe.spin_once) is not None:
+                return
         probe.publish_when_matched(publisher, message, 30.0, details=controller.describe)
-        controller.wait_for_line(r'setpoint accepted: roll 0\.350000 pitch 0\.000000', 10.0,
-                                 start=mark, spin=probe.spin_once)
+        controller.wait_for_line(accepted, 10.0, start=mark, spin=probe.spin_once)
 
     dds = run_lockstep(launcher, probe, install_exe, send, composed)
     local = run_in_process(lambda references: references.set_setpoint(ROLL_SETPOINT, 0.0, 0.0))
