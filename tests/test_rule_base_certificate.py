@@ -67,7 +67,7 @@ def test_no_control_is_positive_on_half_the_plane():
 def test_the_paper_rule_base(tmp_path):
     """Decreasing at the OS4's gains, not asymptotic (no rule at e_dot = 0), bounded margin."""
     systems = load_fuzzy_controller_file(default_fuzzy_file())
-    certs = certify_controller(systems, VEHICLE, cells=60)
+    certs = certify_controller(systems, VEHICLE, cells=60, bound_depth=2)
     gains = plant_gains(VEHICLE)
     assert gains['yaw'] == pytest.approx(-1.0 / VEHICLE.inertia_zz)
     for axis, cert in certs.items():
@@ -104,7 +104,7 @@ def test_bad_inputs_are_one_line_errors(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith('certify: ') and err.count('\n') == 1
     out = tmp_path / 'cert.json'
-    assert main(['--cells', '20', '--json', str(out)]) == 0
+    assert main(['--cells', '20', '--bound-depth', '1', '--json', str(out)]) == 0
     assert set(json.loads(out.read_text())['axes']) == {'roll', 'pitch', 'yaw'}
 
 
@@ -118,7 +118,8 @@ def test_full_plant_evidence_is_set_beside_the_check(tmp_path, capsys):
     scenario = tmp_path / 'short.yaml'
     scenario.write_text('controller: fuzzy\nduration: 0.2\ntrajectory: {preset: paper}\n')
     out = tmp_path / 'cert.json'
-    assert main(['--cells', '20', '--scenario', str(scenario), '--json', str(out)]) == 0
+    assert main(['--cells', '20', '--no-bounds', '--scenario', str(scenario), '--json',
+                 str(out)]) == 0
     assert 'full plant (short, 100 updates)' in capsys.readouterr().out
     assert json.loads(out.read_text())['full_plant']['updates'] == 100
     assert main(['--cells', '20', '--scenario', str(tmp_path / 'none.yaml')]) == 2

@@ -9,9 +9,12 @@ Examples::
 Prints the text report (rule_base_certificate.format_text); ``--json`` writes the same as
 data, ``--figure`` the sign map of dV/dt over the (e, e_dot) plane; ``--scenario`` flies a
 scenario in-process with the fuzzy law and puts the controller's measured dV/dt on the full
-plant beside the partial-model check. Exit 0 when dV/dt <= 0
-holds at every evaluated point of every axis' universes at the vehicle's plant gain, 1 when
-it does not, 2 on a bad file or option (one line on stderr).
+plant beside the partial-model check. Beside the grid, each axis gets a per-cell bound
+of dV/dt (``--bound-grid``, ``--bound-depth``; ``--no-bounds`` skips it): the area where
+dV/dt <= 0 is proven, where dV/dt > 0 is proven, and where the bound is undecided (it does
+not change the exit status). Exit 0 when dV/dt <= 0 holds at every evaluated point of
+every axis' universes at the vehicle's plant gain, 1 when it does not, 2 on a bad file or
+option (one line on stderr).
 """
 
 from __future__ import annotations
@@ -43,6 +46,13 @@ def parse_arguments(argv: Sequence[str]) -> argparse.Namespace:
                         help='band beyond the universes, fraction of their width (0.25)')
     parser.add_argument('--refinement', type=int, default=6,
                         help='sub-grid per sign-change cell, per side (default 6)')
+    parser.add_argument('--bound-grid', type=int, default=16,
+                        help='cells per universe of the per-cell dV/dt bound (default 16)')
+    parser.add_argument('--bound-depth', type=int, default=10,
+                        help='bisections of an undecided cell at most (default 10; 0: no '
+                             'refinement); the bound is a proof on the cells it certifies')
+    parser.add_argument('--no-bounds', action='store_true',
+                        help='skip the per-cell bound (grid evidence only)')
     parser.add_argument('--scenario', default=None,
                         help='also fly this scenario in-process with the fuzzy law and this '
                              'rule base, and report the measured dV/dt beside the check')
@@ -55,6 +65,10 @@ def parse_arguments(argv: Sequence[str]) -> argparse.Namespace:
         parser.error(f'--beyond {args.beyond}: must be in [0, 2]')
     if not 1 <= args.refinement <= 50:
         parser.error(f'--refinement {args.refinement}: must be in [1, 50]')
+    if not 1 <= args.bound_grid <= 200:
+        parser.error(f'--bound-grid {args.bound_grid}: must be in [1, 200]')
+    if not 0 <= args.bound_depth <= 24:
+        parser.error(f'--bound-depth {args.bound_depth}: must be in [0, 24]')
     return args
 
 
@@ -88,7 +102,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         sys.stderr.write(f'certify: {error}\n')
         return 2
     certificates = certify_controller(systems, vehicle, cells=args.cells, beyond=args.beyond,
-                                      refinement=args.refinement)
+                                      refinement=args.refinement,
+                                      bound_depth=None if args.no_bounds else args.bound_depth,
+                                      bound_grid=args.bound_grid)
     evidence = None
     if args.scenario:
         try:

@@ -23,8 +23,16 @@ disagree in sign, and reports:
   and whether the vehicle's c lies in it, with the margin.
 
 A grid is evidence, not proof: the report states the grid, the refinement and the number of
-evaluations. No exact per-cell bound is attempted: the centroid of clipped Gaussian, Z and S
-sets is not monotone in the clip levels, so the corners of a cell do not bound its inside.
+evaluations. The corners of a cell do not bound its inside (the centroid of clipped Gaussian,
+Z and S sets is not monotone in the clip levels), so, for a FuzzySystem, :func:`bound_cells`
+adds a proof on cells: it encloses U on each cell soundly (:mod:`quad_control.fuzzy.
+interval_bounds`: exact membership and rule-strength ranges for every membership kind, the
+Karnik-Mendel centroid range between the lower and upper aggregates, the no-rule default) and
+certifies the sign of g = e + c U on cells where e_dot has one sign (split at e_dot = 0; on
+the line itself dV/dt = 0): dV/dt <= 0 on a cell with e_dot >= 0 iff g <= 0 there, so the
+line e_dot = 0 is certifiable. Undecided cells are bisected up to a depth; the report gives
+the area certified, violated (dV/dt > 0 on the whole cell off e_dot = 0) and undecided,
+inside and outside the universes.
 """
 
 from __future__ import annotations
@@ -34,6 +42,7 @@ import math
 from typing import Any, Callable, Mapping, Optional, Protocol, Sequence
 
 import numpy as np
+from quad_control.fuzzy.interval_bounds import SystemBounds
 from quad_plant.vehicle import VehicleParameters
 
 AXES = ('roll', 'pitch', 'yaw')
@@ -101,6 +110,8 @@ class AxisCertificate:
     e_values: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
     rate_values: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
     dv_values: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 0)))
+    #: per-cell proof (None when the rule base is not a FuzzySystem or bounds were not asked)
+    bound: Optional['CellCertificate'] = None
 
     @property
     def decreasing(self) -> bool:
@@ -150,6 +161,7 @@ class AxisCertificate:
                                       if self.gain_range_blocked_at else None),
             'gain_scale_factors': (None if self.gain_scale is None
                                    else [finite(k) for k in self.gain_scale]),
+            'cell_bounds': self.bound.as_dict() if self.bound is not None else None,
         }
 
 
@@ -202,14 +214,16 @@ def _intervals(values: np.ndarray, flags: np.ndarray) -> list[tuple[float, float
 
 
 def certify_axis(system: RuleBase, plant_gain: float, axis: str = 'roll', cells: int = 120,
-                 beyond: float = 0.25, refinement: int = 6, orbit_points: int = 360
-                 ) -> AxisCertificate:
+                 beyond: float = 0.25, refinement: int = 6, orbit_points: int = 360,
+                 bound_depth: Optional[int] = 10, bound_grid: int = 16) -> AxisCertificate:
     """
     Check dV/dt = e_dot (e + c U) for one rule base and plant gain c.
 
     ``cells`` grid cells span each universe, ``beyond`` of its width is added on each side,
     and every cell whose corners are not all of one sign (-, 0, +) is evaluated again on a
-    ``refinement`` x ``refinement`` interior grid.
+    ``refinement`` x ``refinement`` interior grid. For a FuzzySystem (one with ``rules``),
+    :func:`bound_cells` also bounds dV/dt per cell (``bound_grid`` cells per universe,
+    bisected ``bound_depth`` times at most; None skips it).
     """
     if len(system.input_ranges) != 2:
         raise ValueError(f'{axis}: a rule base with inputs (e, e_dot) is needed, this one has '
@@ -300,8 +314,12 @@ def certify_axis(system: RuleBase, plant_gain: float, axis: str = 'roll', cells:
     if gain_range is not None and (gain_range[0] > UNBOUNDED * abs(plant_gain)
                                    or gain_range[1] < -UNBOUNDED * abs(plant_gain)):
         gain_range = None          # the bound grows without limit as e_dot -> 0
+    bound = None
+    if bound_depth is not None and hasattr(system, 'rules'):
+        bound = bound_cells(system, plant_gain, cells=bound_grid, beyond=beyond,
+                            depth=bound_depth)
     return AxisCertificate(
-        axis=axis, plant_gain=plant_gain, universe=((e_lo, e_hi), (d_lo, d_hi)),
+        bound=bound, axis=axis, plant_gain=plant_gain, universe=((e_lo, e_hi), (d_lo, d_hi)),
         region=((float(es[0]), float(es[-1])), (float(ds[0]), float(ds[-1]))),
         grid=(len(es), len(ds)), refinement=refinement, refined_cells=int(mixed.sum()),
         evaluations=int(u.size + fu_arr.size + 20 * orbit_points), inside=inside_found,
@@ -353,6 +371,128 @@ def _gain_range(e: np.ndarray, d: np.ndarray, u: np.ndarray, tolerance: float
     if low > high:
         return None, None
     return (low, high), None
+
+
+CERTIFIED, VIOLATED, UNDECIDED = 'certified', 'violated', 'undecided'
+
+#: Where the per-cell bound is exact, and where it is only sound (for the report).
+BOUND_NOTE = ('membership ranges over an interval are exact for every supported kind (trapmf, '
+              'trimf, gaussmf, zmf, smf: monotone pieces) and rule strengths are exact per '
+              'rule; the clip levels and the Karnik-Mendel centroid range between the lower and '
+              'upper aggregates (integrated in closed form) make the enclosure of U sound but '
+              'loose, loosest where a lower level is 0 (e.g. next to e_dot = 0 for the paper '
+              'rule base, whose e_dot sets vanish there); the bound is widened by 1e-9 of the '
+              'output width for float rounding (not outward-rounded arithmetic); cells are split '
+              'at e_dot = 0 and certified on the sign of e + c U (dV/dt = 0 on that line)')
+
+
+@dataclass
+class CellCertificate:
+    """Per-cell sign bounds of dV/dt for one axis (a proof on the cells it certifies)."""
+
+    grid: tuple[int, int]
+    max_depth: int
+    cells: list[tuple[float, float, float, float, str]]
+    #: area fractions per status, inside and outside the universes
+    inside: dict[str, float]
+    outside: dict[str, float]
+    depth_reached: int
+    budget_exhausted: bool
+
+    @property
+    def proven_decreasing(self) -> bool:
+        """dV/dt <= 0 on every cell of the universes (a proof, up to float rounding)."""
+        return self.inside[CERTIFIED] == 1.0
+
+    def as_dict(self) -> dict[str, Any]:
+        """Return the cell certificate as JSON-ready data (cell list left out)."""
+        return {'initial_grid': list(self.grid), 'max_depth': self.max_depth,
+                'depth_reached': self.depth_reached, 'cells': len(self.cells),
+                'budget_exhausted': self.budget_exhausted,
+                'inside_area_fraction': self.inside, 'outside_area_fraction': self.outside,
+                'proven_decreasing_on_universe': self.proven_decreasing,
+                'where_exact': BOUND_NOTE}
+
+
+def _nodes(lo: float, hi: float, cells: int, beyond: float) -> list[float]:
+    nodes, _ = _axis_grid(lo, hi, cells, beyond)
+    out = {float(x) for x in nodes}
+    if nodes[0] < 0.0 < nodes[-1]:
+        out.add(0.0)
+    return sorted(out)
+
+
+def classify_cell(bounds: SystemBounds, plant_gain: float, e0: float, e1: float, d0: float,
+                  d1: float) -> str:
+    """
+    Status of dV/dt on [e0, e1] x [d0, d1] (one sign of e_dot: d0 >= 0 or d1 <= 0).
+
+    With e_dot >= 0, dV/dt <= 0 iff g = e + c U <= 0 at the points with e_dot > 0, so the end
+    on e_dot = 0 is left open in the enclosure of U. ``violated``: dV/dt > 0 at every point of
+    the cell off e_dot = 0.
+    """
+    if d0 < 0.0 < d1:
+        raise ValueError(f'cell e_dot [{d0}, {d1}]: must not straddle e_dot = 0')
+    opens = ((False, False), (d0 == 0.0, d1 == 0.0))
+    u_lo, u_hi = bounds.output_range(((e0, e1), (d0, d1)), opens)
+    cu = sorted((plant_gain * u_lo, plant_gain * u_hi))
+    g_lo, g_hi = e0 + cu[0], e1 + cu[1]
+    if d0 >= 0.0:
+        return CERTIFIED if g_hi <= 0.0 else VIOLATED if g_lo > 0.0 else UNDECIDED
+    return CERTIFIED if g_lo >= 0.0 else VIOLATED if g_hi < 0.0 else UNDECIDED
+
+
+def bound_cells(system: Any, plant_gain: float, cells: int = 16, beyond: float = 0.25,
+                depth: int = 10, budget: int = 40000) -> CellCertificate:
+    """
+    Certify the sign of dV/dt cell by cell, bisecting undecided cells up to ``depth`` splits.
+
+    ``system`` must be a FuzzySystem (rules and sets are read); the initial grid is ``cells``
+    per universe plus the ``beyond`` band, with nodes at the universe bounds and at 0. A cell
+    is split across its longer side (relative to the universe widths); at most ``budget``
+    cells are evaluated.
+    """
+    bounds = SystemBounds(system)
+    (e_lo, e_hi), (d_lo, d_hi) = system.input_ranges
+    es = _nodes(e_lo, e_hi, cells, beyond)
+    ds = _nodes(d_lo, d_hi, cells, beyond)
+    we, wd = e_hi - e_lo, d_hi - d_lo
+    todo = [(a, b, c, d, 0) for a, b in zip(es, es[1:]) for c, d in zip(ds, ds[1:])]
+    done: list[tuple[float, float, float, float, str]] = []
+    evaluated = 0
+    reached = 0
+    exhausted = False
+    while todo:
+        e0, e1, d0, d1, level = todo.pop()
+        status = classify_cell(bounds, plant_gain, e0, e1, d0, d1)
+        evaluated += 1
+        reached = max(reached, level)
+        if status != UNDECIDED or level >= depth:
+            done.append((e0, e1, d0, d1, status))
+            continue
+        if evaluated + len(todo) + 2 > budget:
+            exhausted = True
+            done.append((e0, e1, d0, d1, status))
+            continue
+        if (e1 - e0) / we >= (d1 - d0) / wd:
+            mid = 0.5 * (e0 + e1)
+            todo += [(e0, mid, d0, d1, level + 1), (mid, e1, d0, d1, level + 1)]
+        else:
+            mid = 0.5 * (d0 + d1)
+            todo += [(e0, e1, d0, mid, level + 1), (e0, e1, mid, d1, level + 1)]
+    tol = 1e-12 * max(we, wd)
+    areas = {True: dict.fromkeys((CERTIFIED, VIOLATED, UNDECIDED), 0.0),
+             False: dict.fromkeys((CERTIFIED, VIOLATED, UNDECIDED), 0.0)}
+    for e0, e1, d0, d1, status in done:
+        inside = (e0 >= e_lo - tol and e1 <= e_hi + tol and d0 >= d_lo - tol
+                  and d1 <= d_hi + tol)
+        areas[inside][status] += (e1 - e0) * (d1 - d0)
+
+    def fractions(area: dict[str, float]) -> dict[str, float]:
+        total = sum(area.values())
+        return {k: (v / total if total else 0.0) for k, v in area.items()}
+    return CellCertificate((len(es) - 1, len(ds) - 1), depth, done, fractions(areas[True]),
+                           fractions(areas[False]), reached, exhausted)
 
 
 def certify_controller(systems: Mapping[str, RuleBase], vehicle: VehicleParameters,
@@ -455,14 +595,26 @@ def format_text(certificates: Mapping[str, AxisCertificate], fuzzy_file: str = '
                          + (f'inside: c may be scaled by {_number(scale[0])} to '
                             f'{_number(scale[1])} (inertia by {_number(1 / scale[1])} to '
                             f'{_number(1 / scale[0])} times)' if scale else 'OUTSIDE'))
+        if cert.bound is not None:
+            b = cert.bound
+            lines.append(f'  cell bounds (a proof on the certified cells): {b.grid[0]} x '
+                         f'{b.grid[1]} cells split at e_dot = 0, bisected up to {b.max_depth} '
+                         f'times, {len(b.cells)} cells'
+                         + (' (cell budget exhausted)' if b.budget_exhausted else ''))
+            for name, part in (('inside the universes', b.inside),
+                               ('outside (inputs clipped)', b.outside)):
+                lines.append(f'    {name}: dV/dt <= 0 certified on '
+                             f'{100 * part[CERTIFIED]:.3f} % of the area, > 0 certified on '
+                             f'{100 * part[VIOLATED]:.3f} %, undecided '
+                             f'{100 * part[UNDECIDED]:.3f} %')
         if evidence is not None and cert.axis in AXES:
             index = AXES.index(cert.axis)
             lines.append(f'  full plant ({evidence.scenario}, {evidence.updates} updates): '
                          f'measured dV/dt > 0 at {100 * evidence.positive_fraction[index]:.1f} '
                          f'% of the updates, max {evidence.max_positive_rate[index]:.3g}')
         lines.append('')
-    lines.append('A grid is evidence, not proof; no exact per-cell bound is computed (the '
-                 'centroid is not monotone in the clip levels).')
+    lines.append('A grid is evidence, not proof. The cell bounds are a proof on the cells they '
+                 'certify: ' + BOUND_NOTE + '.')
     return '\n'.join(lines)
 
 
@@ -484,13 +636,20 @@ def write_sign_map(certificates: Mapping[str, AxisCertificate], path: str) -> st
                       shading='nearest')
         (e_lo, e_hi), (d_lo, d_hi) = cert.universe
         ax.add_patch(Rectangle((e_lo, d_lo), e_hi - e_lo, d_hi - d_lo, fill=False, lw=1.2))
+        if cert.bound is not None:
+            for e0, e1, d0, d1, status in cert.bound.cells:
+                if status != CERTIFIED:
+                    ax.add_patch(Rectangle((e0, d0), e1 - e0, d1 - d0, fill=False, lw=0.6,
+                                           hatch='////' if status == UNDECIDED else 'xx',
+                                           edgecolor='k' if status == UNDECIDED else 'm'))
         for a, b in cert.equilibria:
             ax.plot([a, b], [0.0, 0.0], color='k', lw=2.5)
         ax.set_title(f'{cert.axis}: sign of dV/dt (c = {cert.plant_gain:.3g})')
         ax.set_xlabel('e')
         ax.set_ylabel('e_dot')
     figure.text(0.01, 0.01, 'red: dV/dt > 0, blue: < 0, grey: = 0; box: input universes; '
-                'black: equilibria (e, 0)', fontsize=8)
+                'black: equilibria (e, 0); hatched: cells the bound leaves undecided (//) or '
+                'proves dV/dt > 0 (xx), all others proven dV/dt <= 0', fontsize=7)
     figure.tight_layout(rect=(0, 0.04, 1, 1))
     figure.savefig(path, dpi=110)
     pyplot.close(figure)
