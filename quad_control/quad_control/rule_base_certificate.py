@@ -597,9 +597,9 @@ def format_text(certificates: Mapping[str, AxisCertificate], fuzzy_file: str = '
                             f'{_number(1 / scale[0])} times)' if scale else 'OUTSIDE'))
         if cert.bound is not None:
             b = cert.bound
-            lines.append(f'  cell bounds (a proof on the certified cells): {b.grid[0]} x '
-                         f'{b.grid[1]} cells split at e_dot = 0, bisected up to {b.max_depth} '
-                         f'times, {len(b.cells)} cells'
+            lines.append(f'  cell bounds (a proof on the certified cells): initial grid '
+                         f'{b.grid[0]} x {b.grid[1]} over the region, split at e_dot = 0, '
+                         f'bisected up to {b.max_depth} times, {len(b.cells)} cells'
                          + (' (cell budget exhausted)' if b.budget_exhausted else ''))
             for name, part in (('inside the universes', b.inside),
                                ('outside (inputs clipped)', b.outside)):
