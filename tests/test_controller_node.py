@@ -275,7 +275,9 @@ def test_hostile_fuzzy_files_are_refused_at_run_time(ros_domain_id: int,
                 assert SECRET not in result.reason and 'root:' not in result.reason
                 assert 'laugh' not in result.reason
                 assert node.controller.laws['fuzzy'] is fuzzy
-                assert node.get_parameter('fuzzy_file').value == ''
+                # The old value kept: the default, declared as its path (issue 16).
+                from quad_control.fuzzy import default_fuzzy_file
+                assert node.get_parameter('fuzzy_file').value == default_fuzzy_file()
                 now += 2 * 10**6
                 node._on_imu_raw(imu_bytes(now))  # the loop still answers
             assert len(on(node, 'motor_command')) == len(tried), 'a command was missed'

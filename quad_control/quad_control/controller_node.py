@@ -38,6 +38,7 @@ repeats it, throttled per kind.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import time
@@ -64,6 +65,7 @@ from quad_msgs_util.conversions import (stamp_nanoseconds, time_from_nanoseconds
 from quad_msgs_util.node_runtime import run_node, stops_quietly, ThrottledWarnings
 from quad_msgs_util.parameter_declaration import as_given, declare_checked, leniently
 from quad_msgs_util.raw_input import MalformedMessage, read_raw
+from quad_plant.plant_parameters import resolving_file
 from quad_plant.vehicle import default_vehicle_file, load_vehicle, VehicleFileError
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
@@ -160,7 +162,9 @@ class ControllerNode(Node):
             gains = self.controller.laws['lyapunov'].gains  # type: ignore[union-attr]
             return 'gains ' + ', '.join(f'{name}={value:g}' for name, value in zip(GAINS, gains))
         if law == 'fuzzy':
-            path = self.get_parameter('fuzzy_file').value or "the default (the paper's)"
+            path = self.get_parameter('fuzzy_file').value
+            if path == self._default_fuzzy_file:
+                path = "the default (the paper's)"
             fuzzy = self.controller.laws['fuzzy']
             rules = ', '.join(f'{axis} {len(getattr(fuzzy, axis + "_system").rules)}'
                               for axis in ('roll', 'pitch', 'yaw'))
@@ -179,6 +183,15 @@ class ControllerNode(Node):
         """
         checks = {name: as_given(spec) for name, spec in SPECS.items()}
         checks.update((name, leniently(spec, cap)) for name, spec in LAW_SPECS.items())
+        # Declared as the files read (full paths), so that a dump reloads to the same.
+        for name, default_file in (('vehicle_file', default_vehicle_file),
+                                   ('fuzzy_file', default_fuzzy_file)):
+            checks[name] = resolving_file(name, checks[name], default_file)
+            if not self.has_parameter(name):
+                self.declare_parameter(name, '')  # so that the default is resolved too
+        self._default_fuzzy_file = ''  # declared as its path: the log says "the default"
+        with contextlib.suppress(OSError):
+            self._default_fuzzy_file = default_fuzzy_file()
         declare_checked(self, CONTROLLER_PARAMETERS + tuple(LAW_SPECS.values()), checks)
 
     def _check_parameters(self, parameters: list) -> SetParametersResult:

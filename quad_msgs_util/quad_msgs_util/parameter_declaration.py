@@ -18,6 +18,8 @@ from quad_msgs_util.parameter_descriptors import descriptor
 from quad_msgs_util.parameter_table import check_value, ParameterSpec
 from rclpy.node import Node
 
+#: The parameters rclpy declares on every node: kept as they are.
+RCLPY_OWN = ('use_sim_time', 'start_type_description_service')
 #: Return the value to declare for an override, or raise a one-line ValueError.
 Check = Callable[[Any], Any]
 
@@ -60,7 +62,9 @@ def declare_checked(node: Node, declared: Iterable[ParameterSpec],
         if check is not None:
             values[name] = check(parameter.value)
     for name in given:
-        if name != 'use_sim_time' and not node.describe_parameter(name).read_only:
+        # rclpy's own stay declared; start_type_description_service was lost (declared as an
+        # override, so not read-only) when a dumped parameters file was reloaded.
+        if name not in RCLPY_OWN and not node.describe_parameter(name).read_only:
             node.undeclare_parameter(name)
     # The values checked above, not rclpy's copy of the overrides (ignore_override).
     for spec in declared:

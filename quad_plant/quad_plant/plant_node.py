@@ -47,7 +47,8 @@ from quad_msgs_util.parameter_declaration import as_given, declare_checked
 from quad_msgs_util.raw_input import MalformedMessage, read_raw
 from quad_plant.attitude import rotation_matrix
 from quad_plant.disturbance import DisturbanceSchedule, TorquePulse
-from quad_plant.plant_parameters import check_value, CHECKED, PLANT_PARAMETERS, SPECS
+from quad_plant.plant_parameters import (check_value, CHECKED, PLANT_PARAMETERS, resolving_file,
+                                         SPECS)
 from quad_plant.simulation import Simulation
 from quad_plant.supervisor import (cap_text, CommandDecision, PlantSupervisor,
                                    SupervisorSettings)
@@ -152,8 +153,12 @@ class PlantNode(Node):
         Checked strictly, and rclpy's own parameters (``use_sim_time``,
         ``start_type_description_service``) with them (CHECKED).
         """
-        declare_checked(self, PLANT_PARAMETERS,
-                        {name: as_given(spec) for name, spec in CHECKED.items()})
+        checks = {name: as_given(spec) for name, spec in CHECKED.items()}
+        checks['vehicle_file'] = resolving_file('vehicle_file', checks['vehicle_file'],
+                                                default_vehicle_file)
+        if not self.has_parameter('vehicle_file'):
+            self.declare_parameter('vehicle_file', '')  # so that the default is resolved too
+        declare_checked(self, PLANT_PARAMETERS, checks)
 
     def _check_parameters(self, parameters: list) -> SetParametersResult:
         """Check run-time changes (rclpy has checked type, range, read-only before)."""

@@ -12,6 +12,9 @@ config/plant.yaml against it.
 
 from __future__ import annotations
 
+import os
+from typing import Any, Callable
+
 from quad_msgs_util.parameter_table import (by_name, check_value,  # noqa: F401 - re-exported
                                             ParameterSpec)
 from quad_plant.simulation import MODES
@@ -67,3 +70,24 @@ RCLPY_PARAMETERS = (
 )
 SPECS = by_name(PLANT_PARAMETERS)
 CHECKED = by_name(PLANT_PARAMETERS + RCLPY_PARAMETERS)
+
+
+def resolving_file(name: str, check: Callable[[Any], Any],
+                   default_file: Callable[[], str]) -> Callable[[Any], str]:
+    """
+    Wrap the check of a file parameter so that the value declared is the file's full path.
+
+    Empty means the installed default (``default_file()``), a relative path is made absolute:
+    the node declares the file it reads, so ``ros2 param dump`` shows it and the dumped file
+    reloads to the same configuration (it showed ``''``). A default that cannot be found is
+    a one-line ValueError naming the parameter.
+    """
+    def resolve(value: Any) -> str:
+        path = check(value)
+        if path:
+            return os.path.abspath(path)
+        try:
+            return default_file()
+        except (OSError, ValueError) as error:
+            raise ValueError(f'parameter {name}: {error}') from None
+    return resolve
