@@ -207,3 +207,8 @@ def test_certify_axis_carries_the_bound_in_text_and_json():
     assert 'cell bounds' in format_text({'roll': cert})
     plain = certify_axis(evaluate_function(lambda e, d: 0.0, [(-1, 1), (-1, 1)]), 1.0, cells=10)
     assert plain.bound is None and plain.as_dict()['cell_bounds'] is None
+    from quad_control.certify_cli import main
+    for option in (['--bound-depth', '25'], ['--bound-grid', '0']):
+        with pytest.raises(SystemExit) as raised:
+            main(option)
+        assert raised.value.code == 2

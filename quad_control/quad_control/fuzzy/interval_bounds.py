@@ -18,7 +18,9 @@ aggregation, exact centroid, inputs clipped to their universes) is enclosed in a
    phi(s) = int_{y<s} (y - s) H + int_{y>s} (y - s) L >= 0, and c(f) <= s iff
    psi(s) = int_{y<s} (y - s) L + int_{y>s} (y - s) H <= 0. phi and psi are monotone in s and
    are integrated in closed form on the analytic pieces of L and H (breakpoints, level cuts by
-   the pieces' exact inverses, pairwise crossings of output sets by the engine's bisection);
+   the pieces' exact inverses, pairwise crossings of output sets by the engine's sampling and
+   bisection, :func:`envelope.crossings`: two crossings of one pair closer than 1/64 of a
+   piece could be missed, as in the engine's own centroid, an error of second order);
    the bounds are the bisected switch points, kept on the verified side, then widened by
    ``ROUNDING`` of the output width for floating-point rounding (this is not outward-rounded
    interval arithmetic). This encloses U soundly, but not tightly: the set of functions
@@ -268,14 +270,14 @@ class SystemBounds:
         opens = open_ends or [(False, False)] * len(box)
         clipped = [_clip(x0, x1, lo, hi, o0, o1)
                    for (x0, x1), (lo, hi), (o0, o1) in zip(box, self.ranges, opens)]
-        cache: dict[int, Range] = {}
+        cache: dict[tuple[int, int], Range] = {}
         low = [0.0] * self.n_sets
         high = [0.0] * self.n_sets
         fires = False
         for connective, k, clauses in self.rules:
             ranges = []
             for i, mf in clauses:
-                key = id(mf) * 8 + i
+                key = (i, id(mf))
                 found = cache.get(key)
                 if found is None:
                     c0, c1, o0, o1 = clipped[i]
