@@ -5,12 +5,6 @@ rclpy.init() installs SIGINT/SIGTERM handlers; spinning then ends with
 KeyboardInterrupt or ExternalShutdownException. Both are a normal stop: the
 node is given a chance to close what it holds, destroyed, and the process
 exits 0 without a traceback.
-
-A signal can come at any moment of start-up (launch shuts a vehicle down while its nodes are
-still inside rclpy.init(), their constructors or the executor's): :func:`run_nodes` takes the
-first SIGINT/SIGTERM as a stop wherever it lands, and ignores the ones after it. Exit code 0
-for a stop by signal, as the existing nodes and rclcpp's nodes return (launch reports it as
-"process has finished cleanly"); 2 for a configuration error.
 """
 
 from __future__ import annotations
@@ -116,46 +110,6 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Optional[Sequence[s
     Several nodes in one process is ROS 2's manual composition: each stays a node of its own
     (name, parameters, topics), and the messages between them never wake another process.
     """
-    stop = _FirstSignalStops()
-    for number in _STOP_SIGNALS:
-        signal.signal(number, stop)  # rclpy.init chains its own handler to this one
-    try:
-        return _start_and_spin(factories, args, farewell)
-    except KeyboardInterrupt:
-        # The first signal landed outside the spin's try block: inside rclpy.init(), or
-        # between two statements of the start-up. Nothing has run yet; leave quietly.
-        try:
-            rclpy.try_shutdown()
-        except Exception:  # noqa: B902 - a half-initialised context: nothing left to close
-            pass
-        return 0
-
-
-#: The signals that stop a node (launch sends SIGINT, then SIGTERM).
-_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
-
-
-class _FirstSignalStops:
-    """
-    Signal handler: the first SIGINT/SIGTERM raises KeyboardInterrupt, later ones do nothing.
-
-    One KeyboardInterrupt at most, so the close of what the first one interrupted is never
-    itself interrupted (a second SIGINT in destroy_node() was a traceback).
-    """
-
-    def __init__(self) -> None:
-        self.fired = False
-
-    def __call__(self, signum: int, frame: Any) -> None:
-        """Raise KeyboardInterrupt the first time only."""
-        if not self.fired:
-            self.fired = True
-            raise KeyboardInterrupt
-
-
-def _start_and_spin(factories: Sequence[Callable[[], Node]], args: Optional[Sequence[str]],
-                    farewell: Optional[Callable[[Node], str]]) -> int:
-    """Initialise rclpy, build the nodes and spin them (the body of :func:`run_nodes`)."""
     try:
         rclpy.init(args=args)
     except RCLError as error:
@@ -192,10 +146,8 @@ def _start_and_spin(factories: Sequence[Callable[[], Node]], args: Optional[Sequ
     except Exception:
         # SIGTERM/SIGINT shut the context down while a callback was publishing or the
         # executor was waiting: rclpy then raises from inside spin. That is a normal stop;
-        # anything raised while the context is still valid is a real error. Also before any
-        # node exists: a signal during a node's constructor shuts the context down under it
-        # (RCLError "the given context is not valid" from rclpy's Node).
-        if rclpy.ok():
+        # anything raised while the context is still valid is a real error.
+        if not nodes or rclpy.ok(context=nodes[0].context):
             raise
     finally:
         # A second SIGINT must not break the close: ros2 launch, when its stdin is not a
