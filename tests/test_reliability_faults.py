@@ -388,6 +388,12 @@ def test_lockstep_controller_sigkill_stall_is_warn_in_simulated_time(launcher: A
     probe.spin_until(lambda: any(name.startswith('/controller') for name, _, _ in stamps),
                      10.0, "the controller's /diagnostics", launcher.describe)
     controller_stamps = [stamp for name, stamp, _ in stamps if name.startswith('/controller')]
+    # The plant reports its sim_time once a wall second while lockstep runs on at several
+    # simulated seconds per wall second: compare with a plant report taken after the
+    # controller's stamps (a report older than them ran behind, seen once at 40 s vs < 39 s).
+    latest_stamp = max(controller_stamps) / NS
+    probe.spin_until(lambda: float(watch.latest('/plant')[4]['sim_time']) >= latest_stamp - 1.0,
+                     10.0, "a plant report past the controller's stamps", launcher.describe)
     final_sim_time = float(watch.latest('/plant')[4]['sim_time'])
     assert controller_stamps and all(0 <= stamp / NS <= final_sim_time + 1.0
                                      for stamp in controller_stamps), \
