@@ -13,7 +13,7 @@ PYTEST_ARGS ?=
 help:
 	@echo "make setup      create .venv (pinned by constraints.txt) and colcon-build the packages"
 	@echo "make demo       setup, then tools/demo.sh (paper scenarios into out/)"
-	@echo "make test       setup, then pytest over tests/ and quad_msgs_util/test/ (PYTEST_ARGS='-m integration' etc.)"
+	@echo "make test       setup, then pytest over each package test/ and tests/ (PYTEST_ARGS='-m integration' etc.)"
 	@echo "make lint       setup, then ament_flake8 and ament_pep257 over $(LINT_PATHS)"
 	@echo "make bench      setup with requirements/bench.txt, then tests/benchmarks/run_all.py"
 	@echo "make clean      remove build/ install/ log/ out/ and caches (keeps .venv)"
@@ -27,10 +27,17 @@ demo: setup
 
 # pytest exits 5 when it collected no test: that, like any non-zero code, fails the target.
 # On success nothing is printed after pytest's own summary line.
+# Each package's test/ runs as `colcon test --packages-select <pkg>` would (its own pytest run:
+# the ament linter tests have the same file names in every package), then tests/. A folder with
+# no test selected by PYTEST_ARGS (e.g. -m integration) is fine; with no PYTEST_ARGS it fails.
+TEST_DIRS := quad_msgs_util/test quad_plant/test quad_control/test tests
 test: setup
-	@$(ENV) && rc=0 && python -m pytest -ra $(PYTEST_ARGS) tests quad_msgs_util/test || rc=$$?; \
-	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests (exit 5): failing" >&2; fi; \
-	if [ $$rc -ne 0 ]; then echo "make test: pytest exit code $$rc" >&2; fi; exit $$rc
+	@$(ENV) && failed=0 && for dir in $(TEST_DIRS); do \
+	  echo "=== make test: $$dir"; rc=0; python -m pytest -ra $(PYTEST_ARGS) $$dir || rc=$$?; \
+	  if [ $$rc -eq 5 ] && [ -n "$(PYTEST_ARGS)" ]; then rc=0; fi; \
+	  if [ $$rc -eq 5 ]; then echo "make test: $$dir: pytest collected no tests (exit 5): failing" >&2; fi; \
+	  if [ $$rc -ne 0 ]; then echo "make test: $$dir: pytest exit code $$rc" >&2; failed=1; fi; \
+	done; exit $$failed
 
 lint: setup
 	@$(ENV) && rc=0 && \

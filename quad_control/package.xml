@@ -6,7 +6,9 @@
   <description>Attitude control: Lyapunov law, Mamdani fuzzy engine, fuzzy-Lyapunov law, mixer, references and trajectories; controller node and setpoint/trajectory CLIs.</description>
   <maintainer email="quad-attitude-maintainers@users.noreply.github.com">Quad Attitude Maintainers</maintainer>
   <license file="LICENSE">Apache-2.0</license>
-  <depend>quad_plant</depend>
+  <!-- only quad_control.simulation (in-process runs, scenarios) and the run_scenario and certify
+       CLIs import quad_plant; the controller core and controller_node do not. -->
+  <exec_depend>quad_plant</exec_depend>
   <depend>quad_msgs_util</depend>
 
   <exec_depend>rclpy</exec_depend>

@@ -13,7 +13,8 @@ setup(
     version='0.1.0',
     packages=find_packages(exclude=['test', 'test.*', 'tests', 'tests.*']),
     # Installed data: one line per directory, globbed at build time (setup.py runs in
-    # its package's directory). tests/test_workspace.py fails when a file of a data directory
+    # its package's directory). tests/repository/test_workspace.py fails when a file of a data
+    # directory
     # (config/, launch/, ...) is not installed, e.g. one in a new subdirectory without a line.
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
@@ -31,12 +32,12 @@ setup(
     entry_points={
         'console_scripts': [
             'controller_node = quad_control.controller_node:main',
-            'attitude_sim = quad_control.attitude_sim:main',
-            'setpoint = quad_control.setpoint_cli:main',
-            'trajectory = quad_control.trajectory_cli:main',
-            'run_scenario = quad_control.run_scenario_cli:main',
-            'certify = quad_control.certify_cli:main',
-            'fuzzy_convert = quad_control.fuzzy_convert_cli:main',
+            'attitude_sim = quad_control.simulation.attitude_sim:main',
+            'setpoint = quad_control.cli.setpoint:main',
+            'trajectory = quad_control.cli.trajectory:main',
+            'run_scenario = quad_control.cli.run_scenario:main',
+            'certify = quad_control.cli.certify:main',
+            'fuzzy_convert = quad_control.cli.fuzzy_convert:main',
         ],
     },
 )

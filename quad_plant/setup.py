@@ -13,7 +13,8 @@ setup(
     version='0.1.0',
     packages=find_packages(exclude=['test', 'test.*', 'tests', 'tests.*']),
     # Installed data: one line per directory, globbed at build time (setup.py runs in
-    # its package's directory). tests/test_workspace.py fails when a file of a data directory
+    # its package's directory). tests/repository/test_workspace.py fails when a file of a data
+    # directory
     # (config/, launch/, ...) is not installed, e.g. one in a new subdirectory without a line.
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),

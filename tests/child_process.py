@@ -1,7 +1,7 @@
 """
 An executable run as a child process by the tests and benchmarks.
 
-It is the product's ManagedProcess (quad_msgs_util.managed_process: own session, output read
+It is the product's ManagedProcess (quad_msgs_util.cli.managed_process: own session, output read
 on threads, always stopped) plus what only tests need: a check that the child's DDS is
 isolated, and CPU sampling.
 
@@ -20,11 +20,11 @@ from typing import Optional, Sequence
 import dds_profile
 
 try:
-    from quad_msgs_util.managed_process import ManagedProcess, STOP_TIMEOUT  # noqa: F401
+    from quad_msgs_util.cli.managed_process import ManagedProcess, STOP_TIMEOUT  # noqa: F401
 except ImportError:  # a plain checkout, nothing sourced (benchmarks): the source tree
     sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
                                     'quad_msgs_util'))
-    from quad_msgs_util.managed_process import ManagedProcess, STOP_TIMEOUT  # noqa: F401
+    from quad_msgs_util.cli.managed_process import ManagedProcess, STOP_TIMEOUT  # noqa: F401
 
 
 class ChildProcess(ManagedProcess):

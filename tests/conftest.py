@@ -10,8 +10,8 @@ Shared pytest fixtures: ROS isolation, install-space paths and markers.
   the pytest process's own) and the colcon install space on the paths, for subprocesses.
 - ``install_exe(pkg, exe)`` is the path of an installed executable, install/<pkg>/lib/<pkg>/<exe>.
 
-Markers: ``integration`` (needs the colcon install and rclpy). Every test runs in CI; markers
-only select (``make test PYTEST_ARGS='-m "not integration"'``).
+Markers, set by folder (:data:`FOLDER_MARKERS`): ``integration``, ``reliability``, ``repository``.
+Every test runs in CI; markers only select (``make test PYTEST_ARGS='-m "not reliability"'``).
 """
 
 import importlib.util
@@ -107,10 +107,27 @@ def install_exe(pkg, exe, must_exist=True):
     return path
 
 
+#: The kind of test each folder of tests/ holds, set as a marker on every test in it (a
+#: test file carries no kind marker of its own). Unit tests live in each package's test/.
+FOLDER_MARKERS = {
+    'integration': 'integration: nodes, CLIs and packages together (processes, DDS, in-process)',
+    'reliability': 'reliability: faults, load, network cuts, hostile inputs and peers (DDS)',
+    'repository': 'repository: the tree as a whole: lint, workspace, README and doc tables',
+}
+
+
 def pytest_configure(config):
-    config.addinivalue_line(
-        'markers', 'integration: needs the colcon install space and rclpy (DDS)')
+    for line in FOLDER_MARKERS.values():
+        config.addinivalue_line('markers', line)
     config.addinivalue_line('markers', 'linter: code style checks (ament linters)')
+
+
+def pytest_collection_modifyitems(config, items):
+    tests_dir = os.path.dirname(os.path.abspath(__file__))
+    for item in items:
+        relative = os.path.relpath(str(item.fspath), tests_dir).split(os.sep)
+        if len(relative) > 1 and relative[0] in FOLDER_MARKERS:
+            item.add_marker(relative[0])
 
 
 @pytest.fixture(name='install_exe')

@@ -1,5 +1,5 @@
 """
-A foreign DDS participant for the confinement test (tests/test_dds_confinement.py).
+A foreign DDS participant for the confinement test (tests/reliability/test_dds_confinement.py).
 
 Run as a script, in a network namespace of its own: it joins the domain with whatever
 discovery settings its environment gives it (the test sets ROS_STATIC_PEERS to our namespace's

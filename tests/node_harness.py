@@ -1,8 +1,8 @@
 """
 Helpers of the in-process node tests: a node's publishes captured, its log kept.
 
-Shared by tests/test_plant_node.py, tests/test_controller_node.py and
-tests/test_reliability_inputs.py, so that each node is observed the same way:
+Shared by tests/integration/test_plant_node.py, tests/integration/test_controller_node.py and
+tests/reliability/test_reliability_inputs.py, so that each node is observed the same way:
 
 - :func:`capture` replaces every publisher's ``publish`` of a node with one that keeps
   (topic, message), serialized messages (what the control loop publishes) deserialized with

@@ -7,7 +7,7 @@ from typing import Sequence
 
 import numpy as np
 
-from quad_msgs_util.bag_writer import BagWriter, jazzy_typestore, offered_qos
+from quad_msgs_util.bag.bag_writer import BagWriter, jazzy_typestore, offered_qos
 
 TS = jazzy_typestore()
 T = TS.types

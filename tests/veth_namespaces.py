@@ -1,8 +1,9 @@
 """
 Two network namespaces joined by a veth pair, for the DDS tests that need a real network.
 
-Shared by tests/test_dds_confinement.py (is a peer outside the profile matched?) and
-tests/test_reliability_netcut.py (cut the link, see the failsafes). Needs root and iproute2;
+Shared by tests/reliability/test_dds_confinement.py (is a peer outside the profile matched?) and
+tests/reliability/test_reliability_netcut.py (cut the link, see the failsafes). Needs root and
+iproute2;
 names carry the test process's pid, so that parallel runs do not collide, and the /30 subnet
 lives inside the namespaces only.
 """

@@ -8,7 +8,7 @@
 # the 60 deg step, the disturbance pulse, the inertia mismatch), each flown by every law of
 # $COMPARE_LAWS (COMPARE_LAWS= leaves the comparison out). These 30 runs go in-process
 # (--compare-in-process): over DDS in lockstep they give the same numbers
-# (tests/test_lockstep_equivalence.py) at 1.0-1.7x real time, in-process at about 11x: the
+# (tests/integration/test_lockstep_equivalence.py) at 1.0-1.7x real time, in-process at about 11x: the
 # 1236 s of simulated time took 110 s of simulation plus ~50 s of analysis in-process (make
 # demo went from 174 s to 310 s on the shared 2-core box, 2026-12-15), against an estimated
 # 12-20 min over DDS. The report says which way they ran.

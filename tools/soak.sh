@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Soak test (not run in CI): the reliability tests, longer and repeated.
 #
-#  1. the load test (tests/test_reliability_load.py) for SOAK_DURATION seconds of flight:
+#  1. the load test (tests/reliability/test_reliability_load.py) for SOAK_DURATION seconds of flight:
 #     SOAK_VEHICLES vehicles (plant + controller each) at SOAK_RATE Hz and one recorder; every
 #     message published must be in the bag and every vehicle must hold its setpoint;
 #  2. SOAK_ROUNDS rounds of the fault injections: SIGKILL + restart of controller and plant,
@@ -51,13 +51,13 @@ PYTEST=(python -m pytest -ra -s -p no:cacheprovider)
 
 run "load-${VEHICLES}x${RATE}Hz-${DURATION}s" env QUAD_LOAD_SECONDS="$DURATION" \
   QUAD_LOAD_VEHICLES="$VEHICLES" QUAD_LOAD_RATE="$RATE" \
-  "${PYTEST[@]}" tests/test_reliability_load.py
+  "${PYTEST[@]}" tests/reliability/test_reliability_load.py
 
 for round in $(seq 1 "$ROUNDS"); do
-  run "faults-$round" "${PYTEST[@]}" tests/test_reliability_faults.py
-  run "netcut-$round" "${PYTEST[@]}" tests/test_reliability_netcut.py
+  run "faults-$round" "${PYTEST[@]}" tests/reliability/test_reliability_faults.py
+  run "netcut-$round" "${PYTEST[@]}" tests/reliability/test_reliability_netcut.py
   run "inputs-$round" env QUAD_PROPERTY_EXAMPLES="$EXAMPLES" "${PYTEST[@]}" \
-    tests/test_reliability_inputs.py
+    tests/reliability/test_reliability_inputs.py
 done
 
 # the measured numbers of every run, in one place

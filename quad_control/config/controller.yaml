@@ -10,7 +10,7 @@
     k3: 0.5                   # Lyapunov yaw damping gain (paper)
     fuzzy_file: ""            # empty = share/quad_control/config/fuzzy_lyapunov.yaml (the paper's);
                               # fuzzy_lyapunov_from_rest.yaml beside it (ours) moves from rest
-    vehicle_file: ""          # empty = share/quad_plant/config/os4.yaml
+    vehicle_file: ""          # empty = share/quad_msgs_util/config/os4.yaml
     blend_time: 0.2           # s, cross-fade when the law is switched
     tilt_compensation: true
     max_tilt: 1.3             # rad, setpoints beyond are clamped, trajectories rejected

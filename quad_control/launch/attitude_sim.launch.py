@@ -12,7 +12,8 @@ launch shuts the others down instead of leaving a plant in failsafe.
 ``params_file:=my.yaml`` replaces the package config files (plant.yaml and controller.yaml;
 one file for both nodes, keyed ``/**``, ``plant`` / ``controller`` or with the namespace).
 Later wins: those files, then this launch's arguments, then the parameters an including
-launch set with ``SetParameter`` / ``SetParametersFromFile`` (quad_control.launch_overrides).
+launch set with ``SetParameter`` / ``SetParametersFromFile``
+(quad_control.simulation.launch_overrides).
 """
 
 from launch import LaunchContext, LaunchDescription
@@ -21,8 +22,8 @@ from launch.logging import launch_config
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
-from quad_control.launch_overrides import (attitude_sim_overrides, includer_parameters,
-                                           parameter_files, write_overrides)
+from quad_control.simulation.launch_overrides import (attitude_sim_overrides, includer_parameters,
+                                                      parameter_files, write_overrides)
 
 
 def _package_defaults() -> tuple:

@@ -19,16 +19,16 @@ from dataclasses import dataclass
 import math
 from typing import Any, Mapping, Optional, Sequence, Union
 
-from quad_control.fuzzy_lyapunov import FuzzyLyapunovLaw
+from quad_control.laws.fuzzy_lyapunov import FuzzyLyapunovLaw
 from quad_control.laws.geometric import GeometricLaw
 from quad_control.laws.lqr import LqrLaw
+from quad_control.laws.lyapunov import DEFAULT_GAINS, LyapunovLaw
 from quad_control.laws.parameters import ParameterSpec, validated
 from quad_control.laws.pid import PidLaw
-from quad_control.lyapunov import DEFAULT_GAINS, LyapunovLaw
+from quad_control.measured_state import AttitudeState
 from quad_control.mixer import Mixer
 from quad_control.reference import AttitudeReference
-from quad_control.state import AttitudeState
-from quad_plant.vehicle import VehicleParameters
+from quad_msgs_util.vehicle_parameters import VehicleParameters
 
 LAWS = ('lyapunov', 'fuzzy', 'pid', 'lqr', 'geometric')
 Law = Union[LyapunovLaw, FuzzyLyapunovLaw, PidLaw, LqrLaw, GeometricLaw]

@@ -8,9 +8,9 @@ body rates minus the reference rates.
 
 from __future__ import annotations
 
+from quad_control.measured_state import AttitudeState
 from quad_control.reference import AttitudeReference
-from quad_control.state import AttitudeState
-from quad_plant.attitude import wrap_angle
+from quad_msgs_util.attitude_math import wrap_angle
 
 Triple = tuple[float, float, float]
 

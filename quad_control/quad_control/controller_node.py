@@ -16,7 +16,7 @@ guard's, documented and unit-tested there. ``last_error`` holds the latest reaso
 repeats it, throttled per kind.
 
 * The imu and attitude_trajectory subscriptions are raw: the IMU is read by
-  quad_msgs_util.cdr_codec, the trajectory by quad_control.trajectory_cdr, whose point count
+  quad_msgs_util.ros.cdr_codec, the trajectory by quad_control.trajectory_cdr, whose point count
   is checked against ``max_trajectory_points`` before anything else of it is read.
 * A trajectory stamped ahead of the states waits for its start: /diagnostics says so
   (``trajectory: scheduled``, its start and the status message), as does the log line.
@@ -33,7 +33,7 @@ repeats it, throttled per kind.
   at run time it is refused with the reason and the old value kept (``vehicle_file`` is
   read-only; a refused ``fuzzy_file`` keeps the loaded system). Changes are checked in the
   on-set callback and applied in the post-set one. Fuzzy files are read by
-  quad_plant.yaml_file: bounded in size, depth and time, never quoted back.
+  quad_msgs_util.yaml_reader: bounded in size, depth and time, never quoted back.
 """
 
 from __future__ import annotations
@@ -52,21 +52,21 @@ from quad_control.controller_parameters import (check_value, CONTROLLER_PARAMETE
                                                 GUARD_PARAMETERS, SPECS)
 from quad_control.fuzzy import default_fuzzy_file, FuzzySystemError
 from quad_control.fuzzy.idle_rules import IdleRuleDetector
-from quad_control.fuzzy_lyapunov import FuzzyLyapunovLaw
 from quad_control.input_guard import (cap, Decision, GuardSettings, InputGuard,
                                       trajectory_from_message)
+from quad_control.laws.fuzzy_lyapunov import FuzzyLyapunovLaw
+from quad_control.laws.lyapunov import check_gains
 from quad_control.laws.parameters import validated
-from quad_control.lyapunov import check_gains
 from quad_control.reference import ReferenceGenerator
-from quad_msgs_util import topics
-from quad_msgs_util.cdr_codec import decode_imu, JointStateEncoder
-from quad_msgs_util.conversions import (stamp_nanoseconds, time_from_nanoseconds,
-                                        vector3_stamped, vector3_values, wrench_stamped)
-from quad_msgs_util.node_runtime import run_node, stops_quietly, ThrottledWarnings
-from quad_msgs_util.parameter_declaration import as_given, declare_checked, leniently
-from quad_msgs_util.raw_input import MalformedMessage, read_raw
-from quad_plant.plant_parameters import resolving_file
-from quad_plant.vehicle import default_vehicle_file, load_vehicle, VehicleFileError
+from quad_msgs_util.parameter_table import resolving_file
+from quad_msgs_util.ros import qos_profiles as topics
+from quad_msgs_util.ros.cdr_codec import decode_imu, JointStateEncoder
+from quad_msgs_util.ros.conversions import (stamp_nanoseconds, time_from_nanoseconds,
+                                            vector3_stamped, vector3_values, wrench_stamped)
+from quad_msgs_util.ros.node_runtime import run_node, stops_quietly, ThrottledWarnings
+from quad_msgs_util.ros.parameter_declaration import as_given, declare_checked, leniently
+from quad_msgs_util.ros.serialized_input import MalformedMessage, read_raw
+from quad_msgs_util.vehicle_parameters import default_vehicle_file, load_vehicle, VehicleFileError
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -136,7 +136,7 @@ class ControllerNode(Node):
                                 self.lyapunov_rate_pub)
         self.command_encoder = JointStateEncoder(topics.ROTOR_NAMES)
         inputs = topics.input_qos()
-        # Taken raw: the imu read by quad_msgs_util.cdr_codec (a fifth of the cycle's CPU
+        # Taken raw: the imu read by quad_msgs_util.ros.cdr_codec (a fifth of the cycle's CPU
         # saved), the trajectory by quad_control.trajectory_cdr (its size checked first).
         self.create_subscription(Imu, topics.IMU, self._on_imu_raw, inputs, raw=True)
         self.create_subscription(Vector3Stamped, topics.ATTITUDE_SETPOINT, self._on_setpoint,
@@ -307,7 +307,7 @@ class ControllerNode(Node):
 
     @stops_quietly
     def _on_imu_raw(self, data: bytes) -> None:
-        """Read a serialized Imu directly (see quad_msgs_util.cdr_codec) and control."""
+        """Read a serialized Imu directly (see quad_msgs_util.ros.cdr_codec) and control."""
         try:
             reading = read_raw(data, decode_imu, Imu)
         except MalformedMessage as error:

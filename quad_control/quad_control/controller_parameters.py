@@ -7,7 +7,7 @@ default, range or allowed values, read-only, meaning) and checks values with
 *before* they are declared with their descriptors (so a bad value is a one-line error naming
 the parameter, never rclpy's exception text parsed back), and every run-time change in the
 on-set callback. The table laws' gains (``pid.*``, ...) have their own tables in
-quad_control.laws. tests/test_parameter_tables.py checks the README table and
+quad_control.laws. tests/repository/test_parameter_tables.py checks the README table and
 config/controller.yaml against it.
 """
 
@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from quad_control.attitude_controller import LAWS
 from quad_control.input_guard import GuardSettings
-from quad_control.lyapunov import DEFAULT_GAINS
+from quad_control.laws.lyapunov import DEFAULT_GAINS
 from quad_msgs_util.parameter_table import (by_name, check_value,  # noqa: F401 - re-exported
                                             ParameterSpec)
 
@@ -34,7 +34,7 @@ CONTROLLER_PARAMETERS = (
     ParameterSpec('fuzzy_file', '', 'fuzzy system YAML; empty = '
                   'share/quad_control/config/fuzzy_lyapunov.yaml'),
     ParameterSpec('vehicle_file', '', 'vehicle YAML the controller assumes; empty = '
-                  'share/quad_plant/config/os4.yaml', read_only=True),
+                  'share/quad_msgs_util/config/os4.yaml', read_only=True),
     ParameterSpec('blend_time', 0.2, 'law switch cross-fade [s]', minimum=0.0, maximum=10.0),
     ParameterSpec('tilt_compensation', True, 'scale collective thrust by 1/(cos roll cos '
                   'pitch) to hold altitude'),

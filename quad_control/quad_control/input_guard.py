@@ -4,7 +4,7 @@ Supervision of the controller's inputs: what to accept, what to refuse and what 
 Pure code (no ROS): :class:`InputGuard` takes times and decoded values and returns
 decisions, and keeps the counters /diagnostics shows; ``controller_node`` (and
 ``attitude_sim``, which composes it) only decode messages, call it, log the lines it returns
-and publish. Tested without rclpy in tests/test_input_guard.py.
+and publish. Tested without rclpy in quad_control/test/test_input_guard.py.
 
 What it decides (each rule injected by a test):
 
@@ -44,11 +44,11 @@ import math
 from typing import Any, Callable, Optional, Sequence
 
 import numpy as np
+from quad_control.measured_state import AttitudeState, state_from_imu
 from quad_control.reference import AXES, SampledTrajectory
-from quad_control.state import AttitudeState, state_from_imu
 from quad_control.trajectory_cdr import (IrregularPoints, read_trajectory, TrajectoryArrays,
                                          TrajectoryCdrError, TrajectoryTooLarge)
-from quad_plant.attitude import wrap_angle
+from quad_msgs_util.attitude_math import wrap_angle
 
 #: Kinds of rejected input per subscription, each counted as ``rejected_<input>_<kind>``.
 INPUT_ERRORS = {

@@ -18,7 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 
-from quad_plant.vehicle import VehicleParameters
+from quad_msgs_util.vehicle_parameters import VehicleParameters
 
 #: Relative tolerance below which a requested and an achieved input count as equal.
 SATURATION_TOLERANCE = 1e-9

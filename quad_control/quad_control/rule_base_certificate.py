@@ -43,7 +43,7 @@ from typing import Any, Callable, Mapping, Optional, Protocol, Sequence
 
 import numpy as np
 from quad_control.fuzzy.interval_bounds import SystemBounds
-from quad_plant.vehicle import VehicleParameters
+from quad_msgs_util.vehicle_parameters import VehicleParameters
 
 AXES = ('roll', 'pitch', 'yaw')
 #: Probe rows at e_dot = +-PROBE x (width of the e_dot universe).

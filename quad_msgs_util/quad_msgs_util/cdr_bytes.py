@@ -1,7 +1,7 @@
 """
 Byte-level reading of classic CDR (XCDR1), shared by the control loop's codec and the analysis.
 
-Only the standard library: :mod:`quad_msgs_util.cdr_codec` (the nodes' hot path) imports it,
+Only the standard library: :mod:`quad_msgs_util.ros.cdr_codec` (the nodes' hot path) imports it,
 so it must not pull numpy or rosbags in; :mod:`quad_msgs_util.analysis.cdr_columns` uses the
 same rules for its vectorised layouts.
 

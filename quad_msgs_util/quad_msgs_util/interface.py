@@ -3,9 +3,11 @@ The system's ROS interface as plain data: topics, types, publishers, QoS, axis a
 
 This is the one place these are written. It imports nothing of ROS, so the pure cores
 (analysis, references, supervision) and the tools read it as they are; the ROS layer
-(:mod:`quad_msgs_util.topics`) builds its rclpy QoS profiles from :class:`Qos`. The README's
+(:mod:`quad_msgs_util.ros.qos_profiles`) builds its rclpy QoS profiles from :class:`Qos`.
+The README's
 and docs/ARCHITECTURE.md's topic tables are checked against :data:`TOPICS` by
-tests/test_interface_tables.py, with the words :func:`publisher_words` and :func:`qos_words`
+tests/repository/test_interface_tables.py, with the words :func:`publisher_words` and
+:func:`qos_words`
 give.
 
 Names are relative so that a node's namespace moves all of them, except the ROS-wide

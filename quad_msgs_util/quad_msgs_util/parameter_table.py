@@ -5,7 +5,7 @@ The plant node (quad_plant.plant_parameters), the controller node
 (quad_control.controller_parameters) and the table control laws (quad_control.laws.*) each
 hold only a table of these; every check is here, so a value is refused with the same one-line
 reason wherever it comes from (a ``--ros-args`` override, ``ros2 param set``, a scenario
-file). The ROS descriptor of a spec is built in :mod:`quad_msgs_util.parameter_descriptors`.
+file). The ROS descriptor of a spec is built in :mod:`quad_msgs_util.ros.parameter_descriptors`.
 
 The default fixes the type (a ROS parameter's type cannot change); ``minimum``/``maximum``
 bound a number, ``choices`` a string, ``length`` an array. Reasons quote the value cut to
@@ -16,7 +16,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Any, Mapping, Optional, Sequence
+import os
+from typing import Any, Callable, Mapping, Optional, Sequence
 
 #: Characters of a value quoted in a reason.
 MAX_QUOTED = 40
@@ -150,3 +151,24 @@ def validated(specs: Sequence[ParameterSpec], current: Mapping[str, Any],
             raise ValueError(f'{name}: unknown parameter; allowed: {", ".join(table)}')
         merged[name] = spec.check(value)
     return merged
+
+
+def resolving_file(name: str, check: Callable[[Any], Any],
+                   default_file: Callable[[], str]) -> Callable[[Any], str]:
+    """
+    Wrap the check of a file parameter so that the value declared is the file's full path.
+
+    Empty means the installed default (``default_file()``), a relative path is made absolute:
+    the node declares the file it reads, so ``ros2 param dump`` shows it and the dumped file
+    reloads to the same configuration (it showed ``''``). A default that cannot be found is
+    a one-line ValueError naming the parameter.
+    """
+    def resolve(value: Any) -> str:
+        path = check(value)
+        if path:
+            return os.path.abspath(path)
+        try:
+            return default_file()
+        except (OSError, ValueError) as error:
+            raise ValueError(f'parameter {name}: {error}') from None
+    return resolve

@@ -16,9 +16,9 @@ import pytest
 
 pytest.importorskip('rclpy')
 
-from quad_msgs_util.cdr_codec import (CdrError, decode_imu, decode_joint_state,  # noqa: E402
-                                      ImuEncoder, JointStateEncoder)
-from quad_msgs_util.conversions import time_from_nanoseconds  # noqa: E402
+from quad_msgs_util.ros.cdr_codec import (CdrError, decode_imu, decode_joint_state,  # noqa: E402
+                                          ImuEncoder, JointStateEncoder)
+from quad_msgs_util.ros.conversions import time_from_nanoseconds  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 from sensor_msgs.msg import Imu, JointState  # noqa: E402
 
@@ -176,7 +176,7 @@ def test_the_codec_pulls_in_neither_numpy_nor_rosbags() -> None:
     """The control loop's codec stays light: importing it loads no numpy or rosbags."""
     import subprocess
     import sys
-    code = ('import sys, quad_msgs_util.cdr_codec, quad_msgs_util.cdr_bytes; '
+    code = ('import sys, quad_msgs_util.ros.cdr_codec, quad_msgs_util.cdr_bytes; '
             "print(sorted(m for m in ('numpy', 'rosbags') if m in sys.modules))")
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          check=True).stdout.strip()

@@ -1,7 +1,7 @@
 # Parameters of quad_plant/plant_node (ros2 run ... --ros-args --params-file this).
 /**:
   ros__parameters:
-    vehicle_file: ""          # empty = share/quad_plant/config/os4.yaml
+    vehicle_file: ""          # empty = share/quad_msgs_util/config/os4.yaml
     mode: attitude            # attitude (test stand) | free_flight
     time_mode: realtime       # realtime | lockstep
     physics_step: 0.001       # s

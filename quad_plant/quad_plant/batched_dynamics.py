@@ -7,7 +7,8 @@ of the vehicle's thrust model, written with the same floating-point operations i
 order, element-wise only (no matmul or einsum, whose rounding may depend on the batch size).
 So a batched vehicle and a scalar ``Simulation`` with the same parameters compute the same
 IEEE operations; the plant part has no transcendental function (only +, -, *, /, sqrt), so
-it is bit-identical to the scalar plant for the same voltages (tests/test_batched_core.py).
+it is bit-identical to the scalar plant for the same voltages
+(tests/integration/test_batched_core.py).
 
 State layout: ``state[row, vehicle]``, rows as ``LAYOUTS['quaternion']`` (qx, qy, qz, qw,
 p, q, r, w1..w4 and, in free flight, x, y, z, vx, vy, vz). Each vehicle has its own
@@ -27,12 +28,12 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from quad_plant.aerodynamics import hover_coefficients, MIN_TIP_SPEED
-from quad_plant.attitude import quaternion_from_euler
+from quad_msgs_util.attitude_math import quaternion_from_euler
+from quad_msgs_util.propeller_model import hover_coefficients, MIN_TIP_SPEED
+from quad_msgs_util.vehicle_parameters import VehicleParameters
 from quad_plant.disturbance import TorquePulse
 from quad_plant.dynamics import LAYOUTS
 from quad_plant.simulation import MODES, StepClock
-from quad_plant.vehicle import VehicleParameters
 
 LAYOUT = LAYOUTS['quaternion']
 

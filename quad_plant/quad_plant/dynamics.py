@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import math
 from typing import Callable, Sequence
 
-from quad_plant.vehicle import VehicleParameters
+from quad_msgs_util.vehicle_parameters import VehicleParameters
 
 ATTITUDE_MODELS = ('quaternion', 'euler')
 

@@ -16,8 +16,9 @@ This node is an adapter: it declares the parameters (from
 anything is declared), decodes the motor commands, asks the supervisor what to do, steps the
 simulation and publishes. Every decision (failsafe, lockstep handshake and stall, command
 validation and clamping, commands that answer no current state, more than one command source,
-the counters) is the supervisor's and is unit-tested without ROS (tests/test_plant_supervisor.py);
-tests/test_plant_node.py checks this adapter.
+the counters) is the supervisor's and is unit-tested without ROS
+(quad_plant/test/test_plant_supervisor.py);
+tests/integration/test_plant_node.py checks this adapter.
 
 * /diagnostics: published every second and at once on a transition (failsafe, lockstep stall,
   command sources); stamped in the time base of the states (simulated time in lockstep, so a
@@ -38,21 +39,22 @@ from typing import Any, Optional
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
-from quad_msgs_util import topics
-from quad_msgs_util.cdr_codec import decode_joint_state, ImuEncoder, JointStateEncoder
-from quad_msgs_util.conversions import (stamp_nanoseconds, time_from_nanoseconds,
-                                        vector3_stamped)
-from quad_msgs_util.node_runtime import run_node, stops_quietly, ThrottledWarnings
-from quad_msgs_util.parameter_declaration import as_given, declare_checked
-from quad_msgs_util.raw_input import MalformedMessage, read_raw
-from quad_plant.attitude import rotation_matrix
+from quad_msgs_util.attitude_math import rotation_matrix
+from quad_msgs_util.parameter_table import resolving_file
+from quad_msgs_util.ros import qos_profiles as topics
+from quad_msgs_util.ros.cdr_codec import decode_joint_state, ImuEncoder, JointStateEncoder
+from quad_msgs_util.ros.conversions import (stamp_nanoseconds, time_from_nanoseconds,
+                                            vector3_stamped)
+from quad_msgs_util.ros.node_runtime import run_node, stops_quietly, ThrottledWarnings
+from quad_msgs_util.ros.parameter_declaration import as_given, declare_checked
+from quad_msgs_util.ros.serialized_input import MalformedMessage, read_raw
+from quad_msgs_util.vehicle_parameters import default_vehicle_file, load_vehicle, VehicleFileError
 from quad_plant.disturbance import DisturbanceSchedule, TorquePulse
-from quad_plant.plant_parameters import (check_value, CHECKED, PLANT_PARAMETERS, resolving_file,
+from quad_plant.plant_parameters import (check_value, CHECKED, PLANT_PARAMETERS,
                                          SPECS)
 from quad_plant.simulation import Simulation
 from quad_plant.supervisor import (cap_text, CommandDecision, PlantSupervisor,
                                    SupervisorSettings)
-from quad_plant.vehicle import default_vehicle_file, load_vehicle, VehicleFileError
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -121,7 +123,7 @@ class PlantNode(Node):
         self.clock_pub = (self.create_publisher(ClockMessage, topics.CLOCK, qos)
                           if self.lockstep else None)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos)
-        # Taken raw and read by quad_msgs_util.cdr_codec, like the imu it sends.
+        # Taken raw and read by quad_msgs_util.ros.cdr_codec, like the imu it sends.
         self.command_sub = self.create_subscription(
             JointState, topics.MOTOR_COMMAND, self._on_command_with_info, topics.command_qos(),
             raw=True)
@@ -299,7 +301,7 @@ class PlantNode(Node):
 
     @stops_quietly
     def _on_command_raw(self, data: bytes) -> None:
-        """Read a serialized JointState directly (see quad_msgs_util.cdr_codec) and apply it."""
+        """Read a serialized JointState directly (see ros.cdr_codec) and apply it."""
         try:
             reading = read_raw(data, decode_joint_state, JointState)
         except MalformedMessage as error:

@@ -6,14 +6,11 @@ allowed values, read-only, meaning) and checks every value with
 :func:`quad_msgs_util.parameter_table.check_value` twice: the overrides given at start-up
 before anything is declared (so a bad value is a one-line error naming the parameter, never
 rclpy's exception text), and each run-time change in the on-set callback (a rejected value
-keeps the old one). tests/test_parameter_tables.py checks the README table and
+keeps the old one). tests/repository/test_parameter_tables.py checks the README table and
 config/plant.yaml against it.
 """
 
 from __future__ import annotations
-
-import os
-from typing import Any, Callable
 
 from quad_msgs_util.parameter_table import (by_name, check_value,  # noqa: F401 - re-exported
                                             ParameterSpec)
@@ -21,7 +18,7 @@ from quad_plant.simulation import MODES
 from quad_plant.supervisor import FAILSAFES, SOURCE_POLICIES, TIME_MODES
 
 PLANT_PARAMETERS = (
-    ParameterSpec('vehicle_file', '', 'vehicle YAML; empty = share/quad_plant/config/os4.yaml',
+    ParameterSpec('vehicle_file', '', 'vehicle YAML; empty = share/quad_msgs_util/config/os4.yaml',
                   read_only=True),
     ParameterSpec('mode', 'attitude', 'attitude (test stand, translation locked) or '
                   'free_flight', read_only=True, choices=MODES),
@@ -70,24 +67,3 @@ RCLPY_PARAMETERS = (
 )
 SPECS = by_name(PLANT_PARAMETERS)
 CHECKED = by_name(PLANT_PARAMETERS + RCLPY_PARAMETERS)
-
-
-def resolving_file(name: str, check: Callable[[Any], Any],
-                   default_file: Callable[[], str]) -> Callable[[Any], str]:
-    """
-    Wrap the check of a file parameter so that the value declared is the file's full path.
-
-    Empty means the installed default (``default_file()``), a relative path is made absolute:
-    the node declares the file it reads, so ``ros2 param dump`` shows it and the dumped file
-    reloads to the same configuration (it showed ``''``). A default that cannot be found is
-    a one-line ValueError naming the parameter.
-    """
-    def resolve(value: Any) -> str:
-        path = check(value)
-        if path:
-            return os.path.abspath(path)
-        try:
-            return default_file()
-        except (OSError, ValueError) as error:
-            raise ValueError(f'parameter {name}: {error}') from None
-    return resolve

@@ -10,7 +10,7 @@ The attitude is integrated as a unit quaternion by default (``attitude_model``
 pitch +-90 degrees; the Euler angles are outputs. 'euler' integrates ZYX Euler
 angles as the first releases did (singular at pitch +-90 degrees, initial pitch
 limited to +-89 degrees); both agree with a DOP853 reference to 1e-11 rad
-(tests/test_dynamics.py).
+(quad_plant/test/test_dynamics.py).
 """
 
 from __future__ import annotations
@@ -19,14 +19,14 @@ from dataclasses import dataclass
 import math
 from typing import Sequence
 
-from quad_plant.aerodynamics import rotor_factors
-from quad_plant.attitude import (euler_from_quaternion, normalized_quaternion,
-                                 quaternion_from_euler, rotation_matrix,
-                                 rotation_matrix_from_quaternion)
+from quad_msgs_util.attitude_math import (euler_from_quaternion, normalized_quaternion,
+                                          quaternion_from_euler, rotation_matrix,
+                                          rotation_matrix_from_quaternion)
+from quad_msgs_util.propeller_model import rotor_factors
+from quad_msgs_util.vehicle_parameters import VehicleParameters
 from quad_plant.disturbance import DisturbanceSchedule
 from quad_plant.dynamics import ATTITUDE_MODELS, LAYOUTS, make_derivative
 from quad_plant.integrator import rk4_step
-from quad_plant.vehicle import VehicleParameters
 
 MODES = ('attitude', 'free_flight')
 

@@ -45,7 +45,7 @@ from dataclasses import dataclass
 import math
 from typing import Optional, Sequence
 
-from quad_msgs_util.latency_histogram import LatencyHistogram
+from quad_msgs_util.ros.latency_histogram import LatencyHistogram
 
 TIME_MODES = ('realtime', 'lockstep')
 FAILSAFES = ('hover', 'off')

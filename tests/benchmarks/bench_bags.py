@@ -3,7 +3,7 @@ Benchmark of the bag recorder and of the bag analysis reader.
 
 Prints numbers only (no pass/fail):
 
-* recorder: the recorder (``python -m quad_msgs_util.record_cli``, a subprocess, DDS on
+* recorder: the recorder (``python -m quad_msgs_util.cli.record``, a subprocess, DDS on
   loopback) records 10 topics (sensor_msgs/Imu, published pre-serialized, reliable) at
   increasing per-topic rates; for each rate: messages published and recorded, loss, the
   recorder's CPU time per message. The result is the highest total rate recorded without loss
@@ -38,7 +38,7 @@ REPO_ROOT = Path(__file__).resolve().parents[2]
 PKG_SRC = REPO_ROOT / 'quad_msgs_util'
 sys.path.insert(0, str(REPO_ROOT / 'tests'))
 try:
-    import quad_msgs_util.bag_writer  # noqa: F401
+    import quad_msgs_util.bag.bag_writer  # noqa: F401
 except ImportError:  # a plain checkout without the colcon install space
     sys.path.insert(0, str(PKG_SRC))
 
@@ -85,7 +85,7 @@ def record_run(node, rate, duration, depth, workdir):
     bag = Path(workdir) / f'rate_{rate}'
     cpu0 = _children_cpu()
     proc = subprocess.Popen(
-        [sys.executable, '-m', 'quad_msgs_util.record_cli', '-o', str(bag), *topics],
+        [sys.executable, '-m', 'quad_msgs_util.cli.record', '-o', str(bag), *topics],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env())
     try:
         executor = rclpy.executors.SingleThreadedExecutor(context=node.context)
@@ -153,7 +153,7 @@ def bench_recorder(rates, duration, depth):
 def bench_writer(n=200_000):
     """Time BagWriter (both storages) and recover() of a killed MCAP bag; return a dict."""
     import shutil
-    from quad_msgs_util.bag_writer import BagWriter, offered_qos, recover
+    from quad_msgs_util.bag.bag_writer import BagWriter, offered_qos, recover
 
     data = _imu_bytes()
     out = {}

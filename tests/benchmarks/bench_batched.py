@@ -26,7 +26,8 @@ not measured here.
 Usage: python tests/benchmarks/bench_batched.py [--quick] [--json PATH]
        python tests/benchmarks/bench_batched.py --agreement   (docs/BATCHED.md's agreement
        table: the paper scenarios over their whole duration and 24 random vehicles per law
-       over 10 s against the scalar core, with the helpers of tests/test_batched_core.py;
+       over 10 s against the scalar core, with the helpers of
+       tests/integration/test_batched_core.py;
        several minutes, not part of make bench)
 """
 
@@ -55,9 +56,9 @@ def _fleet(law: str, count: int, offset: int, rate: float = 500.0):
 
     import numpy as np
 
-    from quad_control.batched_closed_loop import closed_loop_from_scenarios
-    from quad_control.scenario import load_scenario
-    from quad_plant.vehicle import load_vehicle
+    from quad_control.simulation.batched_closed_loop import closed_loop_from_scenarios
+    from quad_control.simulation.scenario import load_scenario
+    from quad_msgs_util.vehicle_parameters import load_vehicle
     scenario = load_scenario(str(benchlib.REPO_ROOT / 'scenarios' /
                                  f'paper_tracking_{law}.yaml'))
     scenario = replace(scenario, control_rate=rate)
@@ -96,10 +97,10 @@ def _scalar_job(law: str, count: int, offset: int, duration: float, what: str,
                 rate: float) -> Callable[[], tuple[float, float, int, float]]:
     """One scalar vehicle (Simulation + AttitudeController) per worker."""
     from quad_control.attitude_controller import AttitudeController
-    from quad_control.closed_loop import run_closed_loop
-    from quad_control.scenario import load_scenario
+    from quad_control.simulation.closed_loop import run_closed_loop
+    from quad_control.simulation.scenario import load_scenario
     from quad_plant.simulation import Simulation
-    from quad_plant.vehicle import load_vehicle
+    from quad_msgs_util.vehicle_parameters import load_vehicle
     scenario = load_scenario(str(benchlib.REPO_ROOT / 'scenarios' /
                                  f'paper_tracking_{law}.yaml'))
     vehicle = load_vehicle(scenario.vehicle_file)
@@ -185,7 +186,7 @@ def _rotorpy_per_step(samples: int, steps: int) -> tuple[float, str]:
     try:
         import numpy as np
         from bench_plant import _rotorpy_stepper, os4_rotorpy_params
-        from quad_plant.vehicle import default_vehicle_file, load_vehicle
+        from quad_msgs_util.vehicle_parameters import default_vehicle_file, load_vehicle
         vehicle = load_vehicle(default_vehicle_file())
         params = os4_rotorpy_params(vehicle)
         times = []

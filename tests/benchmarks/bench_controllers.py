@@ -131,10 +131,10 @@ def bench_fuzzy_engines(quick: bool) -> dict[str, Any]:
 def bench_lyapunov(quick: bool) -> dict[str, Any]:
     """Time the laws' torques and AttitudeController.update for every law."""
     from quad_control.attitude_controller import AttitudeController
-    from quad_control.lyapunov import LyapunovLaw
+    from quad_control.laws.lyapunov import LyapunovLaw
     from quad_control.reference import AttitudeReference
-    from quad_control.state import AttitudeState
-    from quad_plant.vehicle import default_vehicle_file, load_vehicle
+    from quad_control.measured_state import AttitudeState
+    from quad_msgs_util.vehicle_parameters import default_vehicle_file, load_vehicle
     vehicle = load_vehicle(default_vehicle_file())
     rng = random.Random(7)
     reps, n = (3, 1000) if quick else (9, 4000)
@@ -146,7 +146,7 @@ def bench_lyapunov(quick: bool) -> dict[str, Any]:
     from quad_control.laws.geometric import GeometricLaw
     from quad_control.laws.lqr import LqrLaw
     from quad_control.laws.pid import PidLaw
-    from quad_plant.attitude import quaternion_from_euler
+    from quad_msgs_util.attitude_math import quaternion_from_euler
     states = [AttitudeState(s.time, s.roll, s.pitch, s.yaw, s.p, s.q, s.r,
                             quaternion_from_euler(s.roll, s.pitch, s.yaw)) for s in states]
     law = LyapunovLaw(vehicle)

@@ -79,7 +79,7 @@ def _executor() -> Any:
         from rclpy.experimental import EventsExecutor
         return EventsExecutor()
     if os.environ.get('BENCH_EXECUTOR') == 'lean':
-        from quad_msgs_util.lean_executor import LeanExecutor
+        from quad_msgs_util.ros.lean_executor import LeanExecutor
         return LeanExecutor()
     from rclpy.executors import SingleThreadedExecutor
     return SingleThreadedExecutor()
@@ -249,7 +249,7 @@ def role_probe(period: float, idle_s: float, max_s: float) -> int:
 
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
-    from quad_msgs_util.lean_executor import LeanExecutor
+    from quad_msgs_util.ros.lean_executor import LeanExecutor
     from sensor_msgs.msg import Imu
     rclpy.init()
     node = rclpy.create_node('bench_probe')

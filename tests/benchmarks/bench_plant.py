@@ -1,7 +1,7 @@
 """
 Plant speed: our RK4 step of the full model against RotorPy 3.0's Multirotor, same run.
 
-Ours: ``Simulation.advance_steps`` of the OS4 (share/quad_plant/config/os4.yaml), 1 ms physics
+Ours: ``Simulation.advance_steps`` of the OS4 (share/quad_msgs_util/config/os4.yaml), 1 ms physics
 step, hover voltage held on the four motors, in attitude mode (test stand, 11 states with the
 default quaternion attitude) and in free flight (17 states, BEMT inflow refreshed every step);
 also the Euler-angle attitude model of the first releases (attitude mode, 10 states), for the
@@ -96,7 +96,7 @@ def _ours_stepper(vehicle: Any, mode: str, attitude_model: str = 'quaternion'):
 
 def collect(quick: bool = False) -> dict[str, Any]:
     """Run the interleaved repetitions; return rows and details."""
-    from quad_plant.vehicle import default_vehicle_file, load_vehicle
+    from quad_msgs_util.vehicle_parameters import default_vehicle_file, load_vehicle
     vehicle = load_vehicle(default_vehicle_file())
     reps, n_ours, n_theirs = (5, 1000, 60) if quick else (15, 3000, 200)
     runners: dict[str, Any] = {}

@@ -59,7 +59,7 @@ SENDER_READY = 'SENDER READY'
 
 def trajectory_bytes(points: int) -> bytes:
     """Return a serialised roll/pitch/yaw sinusoid with rates, points 10 ms apart, stamp 0."""
-    from quad_msgs_util.conversions import joint_trajectory
+    from quad_msgs_util.ros.conversions import joint_trajectory
     from rclpy.serialization import serialize_message
     times = [k * 0.01 for k in range(points)]
     positions = [(0.2 * math.sin(t), 0.1 * math.sin(0.5 * t), 0.1 * math.sin(0.1 * t))
@@ -76,8 +76,8 @@ class Probe:
     def __init__(self) -> None:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
-        from quad_msgs_util import topics
-        from quad_msgs_util.lean_executor import LeanExecutor
+        from quad_msgs_util.ros import qos_profiles as topics
+        from quad_msgs_util.ros.lean_executor import LeanExecutor
         from sensor_msgs.msg import JointState
         rclpy.init()
         self.node = rclpy.create_node('bench_trajectory_probe')
@@ -135,7 +135,7 @@ class Probe:
 def role_sender(sizes: list[int]) -> int:
     """Child process: publish the trajectory of N points for each line 'N' read on stdin."""
     import rclpy
-    from quad_msgs_util import topics
+    from quad_msgs_util.ros import qos_profiles as topics
     from trajectory_msgs.msg import JointTrajectory
     payloads = {n: trajectory_bytes(n) for n in sizes}
     rclpy.init()

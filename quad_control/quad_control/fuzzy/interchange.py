@@ -48,7 +48,7 @@ rule weights other than 1, mixed ``and``/``or`` in one rule, several outputs or 
 other operators (``AlgebraicProduct``, ``'prod'``, ``'probor'``, ...), other defuzzifiers,
 Sugeno systems, ``lock-previous: true``, other defaults, names that are not identifiers.
 
-Reading follows :mod:`quad_plant.yaml_file`: a regular file of at most ``MAX_BYTES``, read
+Reading follows :mod:`quad_msgs_util.yaml_reader`: a regular file of at most ``MAX_BYTES``, read
 with a cap (its ``read_text``); messages name the file and line and show at most the
 offending token, shortened (its ``short_text``), never the file's text. Nothing is returned
 unless the whole file is valid; the built system then goes through the same checks as a
@@ -66,7 +66,7 @@ from quad_control.fuzzy.engine import FuzzySystem
 from quad_control.fuzzy.errors import FuzzySystemError
 from quad_control.fuzzy.membership import PARAMETERS
 from quad_control.fuzzy.system_file import parse_fuzzy_systems
-from quad_plant.yaml_file import read_text, short_text, shown_path, YamlFileError
+from quad_msgs_util.yaml_reader import read_text, short_text, shown_path, YamlFileError
 import yaml
 
 #: Largest FLL/FIS file read (the paper's roll system is about 1.5 KB in either format).

@@ -42,7 +42,7 @@ from quad_control.fuzzy.errors import FuzzySystemError
 from quad_control.fuzzy.membership import (check_parameters, make_membership,
                                            MembershipFunction, PARAMETERS)
 from quad_control.fuzzy.rules import KEYWORDS, parse_rule
-from quad_plant.yaml_file import load_yaml_file, shown_path, YamlFileError
+from quad_msgs_util.yaml_reader import load_yaml_file, shown_path, YamlFileError
 
 #: The systems and inputs a controller file must have (the fuzzy-Lyapunov law feeds (e, e_dot)).
 CONTROLLER_SYSTEMS = ('roll', 'pitch', 'yaw')
@@ -220,7 +220,7 @@ def load_fuzzy_systems(path: str | os.PathLike[str]) -> dict[str, FuzzySystem]:
     """
     Load every system of a fuzzy-system YAML file.
 
-    The file is read by :func:`quad_plant.yaml_file.load_yaml_file`: a regular file of at
+    The file is read by :func:`quad_msgs_util.yaml_reader.load_yaml_file`: a regular file of at
     most 256 KiB, nesting and size (aliases expanded) bounded, duplicate keys refused; a
     problem is a FuzzySystemError that names the file and never quotes it.
     """

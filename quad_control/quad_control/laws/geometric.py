@@ -38,11 +38,11 @@ import math
 from typing import Any, Mapping, Optional
 
 from quad_control.laws.parameters import defaults, gain, validated
+from quad_control.measured_state import AttitudeState
 from quad_control.reference import AttitudeReference
-from quad_control.state import AttitudeState
-from quad_plant.attitude import (quaternion_from_euler, rotation_matrix,
-                                 rotation_matrix_from_quaternion)
-from quad_plant.vehicle import VehicleParameters
+from quad_msgs_util.attitude_math import (quaternion_from_euler, rotation_matrix,
+                                          rotation_matrix_from_quaternion)
+from quad_msgs_util.vehicle_parameters import VehicleParameters
 
 Matrix = tuple[tuple[float, float, float], tuple[float, float, float],
                tuple[float, float, float]]

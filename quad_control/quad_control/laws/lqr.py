@@ -19,7 +19,8 @@ diagonal (one 2 x 2 block per axis; the coupling blocks come out as zero), so
 V = x' P x splits exactly into per-axis terms, reported on ``lyapunov`` (x roll, y pitch,
 z yaw). Gains are recomputed whenever a weight changes.
 
-Closed form per axis (tests/test_control_laws.py checks it): k_angle = sqrt(q_angle / r),
+Closed form per axis (quad_control/test/test_control_laws.py checks it): k_angle = sqrt(q_angle /
+r),
 k_rate = sqrt((q_rate + 2 J sqrt(q_angle r)) / r), closed-loop poles the roots of
 s^2 + (k_rate / J) s + k_angle / J.
 """
@@ -31,9 +32,9 @@ from typing import Any, Mapping, Optional
 import numpy as np
 from quad_control.attitude_errors import angle_and_rate_errors
 from quad_control.laws.parameters import AXES, defaults, gain, per_axis, validated
+from quad_control.measured_state import AttitudeState
 from quad_control.reference import AttitudeReference
-from quad_control.state import AttitudeState
-from quad_plant.vehicle import VehicleParameters
+from quad_msgs_util.vehicle_parameters import VehicleParameters
 
 _DEFAULTS = {  # (q_angle [1/rad^2], q_rate [1/(rad/s)^2], r_torque [1/(N m)^2])
     'roll': (1.0, 0.15, 200.0), 'pitch': (1.0, 0.15, 200.0), 'yaw': (1.0, 0.4, 400.0)}

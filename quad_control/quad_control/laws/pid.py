@@ -33,10 +33,10 @@ from typing import Any, Mapping, Optional
 
 from quad_control.laws.parameters import (AXES, defaults, gain, ParameterSpec, per_axis,
                                           validated)
+from quad_control.measured_state import AttitudeState
 from quad_control.reference import AttitudeReference
-from quad_control.state import AttitudeState
-from quad_plant.attitude import wrap_angle
-from quad_plant.vehicle import VehicleParameters
+from quad_msgs_util.attitude_math import wrap_angle
+from quad_msgs_util.vehicle_parameters import VehicleParameters
 
 #: A gap longer than this between updates restarts the derivative and the integrator.
 MAX_STEP = 0.1

@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from quad_plant.motor import MotorParameters
+from quad_msgs_util.motor_model import MotorParameters
 from quad_plant.realism.checks import (boolean, finite_number, integer, known_keys, mapping,
                                        RealismConfigError, vector)
 

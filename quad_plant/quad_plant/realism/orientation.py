@@ -28,7 +28,7 @@ Yaw is not observed without a magnetometer: the estimated yaw integrates the gyr
 with its z bias. The estimate starts at the true initial attitude (a vehicle aligned before take
 off).
 
-Quaternions are (x, y, z, w), body to world, as in geometry_msgs and quad_plant.attitude.
+Quaternions are (x, y, z, w), body to world, as in geometry_msgs and quad_msgs_util.attitude_math.
 """
 
 from __future__ import annotations

@@ -1,0 +1,204 @@
+"""
+The in-process closed loop for N vehicles: batched plant, law, thrust feed-forward, mixer.
+
+Step for step what :func:`quad_control.simulation.closed_loop.run_closed_loop` does for one vehicle
+(snapshot, IMU quaternion to Euler angles, reference at the stamp's time, law, tilt-compensated
+thrust, mixer with saturation, voltages held for one control period), with one array axis
+over vehicles. Each vehicle has its own plant vehicle, controller vehicle (a model mismatch
+is a different file for the two), gains or fuzzy scales, initial attitude and rates,
+reference and torque pulses; the clock, physics step and control period are common.
+
+Agreement with the scalar loop and speed: docs/BATCHED.md. Not covered: switching laws at
+run time (no cross-fade), the geometric law, the realism models.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+from typing import Any, Optional, Sequence, Union
+
+import numpy as np
+
+from quad_control.batched.fuzzy_lyapunov import BatchedFuzzyLyapunovLaw
+from quad_control.batched.lqr import BatchedLqrLaw
+from quad_control.batched.lyapunov import BatchedLyapunovLaw
+from quad_control.batched.mixer import BatchedMixer
+from quad_control.batched.pid import BatchedPidLaw
+from quad_control.batched.reference import BatchedReference
+from quad_msgs_util.vehicle_parameters import VehicleParameters
+from quad_plant.batched_dynamics import BatchedSimulation, euler_from_quaternions
+
+BatchedLaw = Union[BatchedLyapunovLaw, BatchedFuzzyLyapunovLaw, BatchedLqrLaw, BatchedPidLaw]
+#: The laws the batched core has (geometric, of attitude_controller.LAWS, is not batched).
+BATCHED_LAWS = ('lyapunov', 'fuzzy', 'lqr', 'pid')
+#: What :meth:`BatchedClosedLoop.run` can record, one (K, rows, N) array each (K updates).
+RECORDS = ('angles', 'rates', 'reference', 'reference_rates', 'torque', 'voltages',
+           'saturated', 'rotor_speeds')
+
+
+@dataclass
+class BatchedLog:
+    """One sample per control update: ``times`` (K,) and the recorded arrays (K, rows, N)."""
+
+    times: np.ndarray
+    arrays: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """Return one recorded array."""
+        return self.arrays[name]
+
+
+class BatchedClosedLoop:
+    """Plant, law and mixer of N vehicles advanced together."""
+
+    def __init__(self, plant: BatchedSimulation,
+                 controller_vehicles: Sequence[VehicleParameters], law: BatchedLaw,
+                 reference: BatchedReference, control_period: float,
+                 tilt_compensation: bool = True, max_tilt_compensation: float = 1.2) -> None:
+        n = plant.count
+        for name, size in (('controller_vehicles', len(controller_vehicles)),
+                           ('law', law.count), ('reference', reference.count)):
+            if size != n:
+                raise ValueError(f'{name}: {size} vehicles for a plant of {n}: must be equal')
+        self.plant = plant
+        self.law = law
+        self.reference = reference
+        self.mixer = BatchedMixer(controller_vehicles)
+        self.steps_per_control = plant.steps_for(control_period)
+        self.control_period = control_period
+        self.arm = np.array([v.arm_length for v in controller_vehicles], dtype=np.float64)
+        self.weight = np.array([v.mass * v.gravity for v in controller_vehicles])
+        self.tilt_compensation = tilt_compensation
+        self.min_tilt_cosine = math.cos(max_tilt_compensation)
+
+    def update(self) -> dict[str, Any]:
+        """One control update at the plant's current time; returns what it computed."""
+        plant = self.plant
+        t = plant.time_ns * 1e-9
+        angles = euler_from_quaternions(plant.state[0:4])
+        rates = plant.state[4:7]
+        reference, reference_rates = self.reference.sample(t)
+        cosines = (np.cos(angles[0]), np.cos(angles[1]))
+        law = self.law
+        if isinstance(law, BatchedPidLaw):
+            torque = law.torques(angles, rates, reference, reference_rates, cosines, time=t)
+        else:
+            torque = law.torques(angles, rates, reference, reference_rates, cosines)
+        arm = self.arm
+        u1, u2, u3 = torque[0] / arm, torque[1] / arm, -torque[2]
+        if self.tilt_compensation:
+            tilt = cosines[0] * cosines[1]
+            thrust = self.weight / np.maximum(tilt, self.min_tilt_cosine)
+        else:
+            thrust = self.weight
+        mixed = self.mixer.mix(thrust, u1, u2, u3)
+        if isinstance(law, BatchedPidLaw):
+            # AttitudeController: anti-windup from the mixer's cut, in body-torque signs
+            signs = self.mixer.axis_saturation(thrust, u1, u2, u3, mixed)
+            signs[2] = -signs[2]
+            law.observe_saturation(signs)
+        return {'time': t, 'angles': angles, 'rates': rates, 'reference': reference,
+                'reference_rates': reference_rates, 'torque': torque, 'mixed': mixed}
+
+    def run(self, duration: float, record: Sequence[str] = ()) -> BatchedLog:
+        """Run ``duration`` seconds: round(duration / control period) updates (run_closed_loop)."""
+        unknown = [r for r in record if r not in RECORDS]
+        if unknown:
+            raise ValueError(f'record: {unknown[0]!r}: allowed: {", ".join(RECORDS)}')
+        count = round(duration / self.control_period)
+        n = self.plant.count
+        rows = {'angles': 3, 'rates': 3, 'reference': 3, 'reference_rates': 3, 'torque': 3,
+                'voltages': 4, 'saturated': 1, 'rotor_speeds': 4}
+        arrays = {name: np.empty((count, rows[name], n),
+                                 dtype=bool if name == 'saturated' else np.float64)
+                  for name in record}
+        times = np.empty(count)
+        steps = self.steps_per_control
+        for k in range(count):
+            if arrays:
+                rotor_speeds = self.plant.state[7:11].copy()
+            out = self.update()
+            times[k] = out['time']
+            mixed = out['mixed']
+            for name, array in arrays.items():
+                if name == 'voltages':
+                    array[k] = mixed.voltages
+                elif name == 'saturated':
+                    array[k, 0] = mixed.saturated
+                elif name == 'rotor_speeds':
+                    array[k] = rotor_speeds
+                elif name == 'angles':
+                    array[k] = np.stack(out['angles'])
+                else:
+                    array[k] = out[name]
+            self.plant.advance_steps(mixed.voltages, steps)
+        return BatchedLog(times, arrays)
+
+
+def closed_loop_from_scenarios(scenarios: Sequence[Any],
+                               plant_vehicles: Optional[Sequence[VehicleParameters]] = None,
+                               controller_vehicles: Optional[Sequence[VehicleParameters]]
+                               = None, fuzzy_scales: Optional[Sequence[Any]] = None
+                               ) -> BatchedClosedLoop:
+    """
+    One batched loop flying each of ``scenarios`` (simulation.scenario.Scenario) as a vehicle.
+
+    They must agree on the law, mode, physics step and control rate (the batch has one clock);
+    vehicles, gains, initial attitude, setpoint or trajectory and disturbance are each their
+    own. ``plant_vehicles`` / ``controller_vehicles`` override the scenarios' files (e.g.
+    randomised parameters); ``fuzzy_scales`` as in :class:`BatchedFuzzyLyapunovLaw`.
+    """
+    from quad_msgs_util.vehicle_parameters import load_vehicle
+    if not scenarios:
+        raise ValueError('scenarios: must be at least one')
+    first = scenarios[0]
+    for k, s in enumerate(scenarios):
+        for key in ('controller', 'mode', 'physics_step', 'control_rate', 'fuzzy_file'):
+            if getattr(s, key) != getattr(first, key):
+                raise ValueError(f'scenarios[{k}] ({s.name}): {key} = {getattr(s, key)!r}: '
+                                 f'must equal that of scenarios[0] ({getattr(first, key)!r}) '
+                                 'in one batch')
+    if first.controller not in BATCHED_LAWS:
+        raise ValueError(f'controller = {first.controller!r}: batched laws: '
+                         f'{", ".join(BATCHED_LAWS)}')
+    cache: dict[str, VehicleParameters] = {}
+
+    def vehicle(path: str) -> VehicleParameters:
+        if path not in cache:
+            cache[path] = load_vehicle(path)
+        return cache[path]
+
+    plants = list(plant_vehicles) if plant_vehicles is not None else [
+        vehicle(s.vehicle_file) for s in scenarios]
+    controllers = list(controller_vehicles) if controller_vehicles is not None else [
+        vehicle(s.controller_vehicle_file) for s in scenarios]
+    plant = BatchedSimulation(plants, first.mode, first.physics_step,
+                              initial_attitudes=[s.initial_attitude for s in scenarios],
+                              disturbances=[[s.disturbance] if s.disturbance is not None
+                                            else [] for s in scenarios])
+    setpoints = np.array([s.setpoint if s.setpoint is not None else (0.0, 0.0, 0.0)
+                          for s in scenarios], dtype=np.float64).T
+    built: dict[str, Any] = {}  # one trajectory object per distinct specification
+
+    def trajectory(s: Any) -> Any:
+        if s.trajectory is None:
+            return None
+        key = repr((sorted(s.trajectory.items()), s.duration))
+        if key not in built:
+            built[key] = s.build_trajectory()
+        return built[key]
+
+    reference = BatchedReference(setpoints, [trajectory(s) for s in scenarios])
+    if first.controller == 'lyapunov':
+        law: BatchedLaw = BatchedLyapunovLaw(controllers, [s.gains for s in scenarios])
+    elif first.controller in ('lqr', 'pid'):
+        kind = BatchedLqrLaw if first.controller == 'lqr' else BatchedPidLaw
+        prefix = f'{first.controller}.'
+        law = kind(controllers, [{k: v for k, v in s.law_parameters.items()
+                                  if k.startswith(prefix)} for s in scenarios])
+    else:
+        from quad_control.fuzzy import default_fuzzy_file, load_fuzzy_controller_file
+        systems = load_fuzzy_controller_file(first.fuzzy_file or default_fuzzy_file())
+        law = BatchedFuzzyLyapunovLaw(controllers, systems, fuzzy_scales)
+    return BatchedClosedLoop(plant, controllers, law, reference, first.control_period)

@@ -1,0 +1,57 @@
+"""
+Write an in-process closed-loop run to a rosbag2 bag with the nodes' topics and messages.
+
+An in-process run then goes through exactly the analysis a DDS run goes through,
+and the two bags can be compared message by message.
+"""
+
+from __future__ import annotations
+
+from quad_control.simulation.closed_loop import ClosedLoopLog
+from quad_msgs_util import interface as topics
+from quad_msgs_util.bag.bag_writer import BagWriter, offered_qos
+from quad_msgs_util.ros.cdr_codec import ImuEncoder, JointStateEncoder
+from quad_msgs_util.ros.conversions import time_from_nanoseconds, vector3_stamped, wrench_stamped
+from rclpy.serialization import serialize_message
+
+#: The topics a closed-loop log holds (types and QoS: the interface table).
+WRITTEN = (topics.IMU, topics.ATTITUDE, topics.ROTOR_SPEEDS, topics.MOTOR_COMMAND,
+           topics.ATTITUDE_REFERENCE, topics.CONTROL_EFFORT, topics.LYAPUNOV,
+           topics.LYAPUNOV_RATE)
+
+
+def write_log_bag(log: ClosedLoopLog, path: str, frame_id: str = 'base_link') -> dict[str, int]:
+    """Write ``log`` to a new MCAP bag at ``path`` (stamps = simulated time); return counts."""
+    writer = BagWriter(path)
+    # imu and the two JointStates are the bytes the nodes send (the same encoders).
+    imu = ImuEncoder(frame_id)
+    rotors = JointStateEncoder(topics.ROTOR_NAMES)
+    try:
+        for topic in WRITTEN:
+            spec = topics.BY_NAME[topic]
+            writer.add_topic('/' + topic, spec.msgtype,
+                             [offered_qos(spec.qos.reliability, spec.qos.durability)])
+        for plant, reference, output in zip(log.plant, log.references, log.outputs):
+            stamp_ns = plant.time_ns
+            stamp = time_from_nanoseconds(stamp_ns)
+            messages: list[tuple[str, bytes | object]] = [
+                (topics.IMU, imu.encode(stamp_ns, plant.orientation, plant.angular_velocity,
+                                        plant.specific_force)),
+                (topics.ATTITUDE, vector3_stamped(stamp, frame_id,
+                                                  (plant.roll, plant.pitch, plant.yaw))),
+                (topics.ROTOR_SPEEDS, rotors.encode(stamp_ns, plant.rotor_speeds,
+                                                    plant.voltages)),
+                (topics.MOTOR_COMMAND, rotors.encode(stamp_ns, output.rotor_speeds,
+                                                     output.voltages)),
+                (topics.ATTITUDE_REFERENCE, vector3_stamped(stamp, frame_id, reference.angles)),
+                (topics.CONTROL_EFFORT, wrench_stamped(stamp, frame_id, output.thrust,
+                                                       output.torque)),
+                (topics.LYAPUNOV, vector3_stamped(stamp, frame_id, output.lyapunov)),
+                (topics.LYAPUNOV_RATE, vector3_stamped(stamp, frame_id, output.lyapunov_rate)),
+            ]
+            for topic, message in messages:
+                data = message if isinstance(message, bytes) else serialize_message(message)
+                writer.write('/' + topic, stamp_ns, data)
+    finally:
+        counts = writer.close()
+    return counts
