@@ -20,6 +20,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         (share, ['package.xml', 'LICENSE', 'CHANGELOG.rst']),
         (share + '/config', glob('config/*.yaml')),
+        (share + '/rviz', glob('rviz/*.rviz')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -31,6 +32,7 @@ setup(
     entry_points={
         'console_scripts': [
             'plant_node = quad_plant.plant_node:main',
+            'lockstep_coordinator = quad_plant.lockstep_coordinator:main',
         ],
     },
 )
