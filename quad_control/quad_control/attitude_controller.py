@@ -7,6 +7,13 @@ Laws, selected by the ``controller`` name the nodes and scenario files use:
 docs/CONTROLLERS.md. Switching the law cross-fades the body torques of the old and
 new law over ``blend_time`` seconds, so the motor commands do not jump.
 
+The collective thrust is the hover feed-forward (weight, over the tilt cosine with
+``tilt_compensation``) unless the reference carries a thrust setpoint
+(``AttitudeReference.thrust``, from ``thrust_setpoint``), which is applied as given: an
+outer loop's thrust already holds what it wants. Body-rate references
+(``AttitudeReference.body_rates``) are tracked by the laws of :data:`BODY_RATE_LAWS`; the
+others take none (the node refuses them, and ends rate tracking when it switches to one).
+
 The gains of pid, lqr and geometric are named by their parameter tables
 (``quad_control.laws.*.PARAMETERS``, e.g. ``pid.roll_rate_p``); :func:`parameter_specs`
 lists them all for a node to declare, :meth:`AttitudeController.set_law_parameters`
@@ -32,6 +39,10 @@ from quad_msgs_util.vehicle_parameters import VehicleParameters
 
 LAWS = ('lyapunov', 'fuzzy', 'pid', 'lqr', 'geometric')
 Law = Union[LyapunovLaw, FuzzyLyapunovLaw, PidLaw, LqrLaw, GeometricLaw]
+#: Laws that track body-rate setpoints (their ``supports_body_rates``): pid's rate loop alone,
+#: geometric's angular velocity loop alone. The paper's two and LQR are built on the attitude
+#: error and take none.
+BODY_RATE_LAWS = ('pid', 'geometric')
 #: Laws whose gains come from a parameter table (name prefix = law name).
 TABLE_LAWS = {'pid': PidLaw, 'lqr': LqrLaw, 'geometric': GeometricLaw}
 #: What ``ControlOutput.lyapunov`` holds, per ``lyapunov_layout``.
@@ -169,8 +180,17 @@ class AttitudeController:
         self.law_name = law
         self._last_lyapunov = None
 
+    @property
+    def max_thrust(self) -> float:
+        """Return the collective thrust [N] of the four rotors at full speed."""
+        return 4.0 * self.mixer.b * self.mixer.max_speed ** 2
+
+    def supports_body_rates(self, law: Optional[str] = None) -> bool:
+        """Return whether ``law`` (default: the active one) tracks body-rate references."""
+        return bool(getattr(self.laws[law or self.law_name], 'supports_body_rates', False))
+
     def thrust(self, state: AttitudeState) -> float:
-        """Return the collective thrust [N] that holds altitude when tilted."""
+        """Return the collective thrust [N] that holds altitude when tilted (feed-forward)."""
         weight = self.vehicle.mass * self.vehicle.gravity
         if not self.tilt_compensation:
             return weight
@@ -191,7 +211,7 @@ class AttitudeController:
                 torque = tuple(o + fraction * (n - o) for o, n in zip(old, torque))
         arm = self.vehicle.arm_length
         inputs = (torque[0] / arm, torque[1] / arm, -torque[2])
-        thrust = self.thrust(state)
+        thrust = self.thrust(state) if reference.thrust is None else reference.thrust
         mixed = self.mixer.mix(thrust, *inputs)
         u1, u2, u3 = mixed.axis_saturation
         axis_saturation = (u1, u2, -u3)  # tau_z = -U3

@@ -29,6 +29,17 @@ repeats it, throttled per kind.
   Under the fuzzy law an axis no rule acts on is reported (quad_control.fuzzy.idle_rules, with
   the from-rest rule base as the remedy) and, while subscribed, ``fuzzy_rule_strengths``
   (sensor_msgs/JointState: ``<axis>/rule_<k>``, position = firing strength) is published.
+* Issue #16, the standard setpoint interfaces (quad_msgs_util.interface; README "Why these
+  message types"): ``attitude_setpoint_quaternion`` (QuaternionStamped) is decoded to
+  roll, pitch, yaw and held exactly as an ``attitude_setpoint``; ``thrust_setpoint``
+  (WrenchStamped, force.z) replaces the hover feed-forward for ``thrust_timeout`` after each
+  message; ``rate_setpoint`` (Vector3Stamped, body rates) is tracked for ``rate_timeout``
+  under the laws that take body rates (pid, geometric), refused under the others with one
+  WARN per law and the counter ``rejected_rate_setpoint_unsupported``. What is refused and
+  counted is the guard's, the freshness and the expiries quad_control.reference's; each
+  expiry is one WARN line and a /diagnostics update. While subscribed,
+  ``attitude_reference_marker`` shows the reference as a ghost axes triad at the vehicle
+  (10 Hz at most, wall time).
 * Parameters: a bad value at start-up is one line on stderr and exit code 2 (no traceback);
   at run time it is refused with the reason and the old value kept (``vehicle_file`` is
   read-only; a refused ``fuzzy_file`` keeps the loaded system). Changes are checked in the
@@ -45,7 +56,7 @@ import time
 from typing import Any, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from geometry_msgs.msg import QuaternionStamped, Vector3Stamped, WrenchStamped
 from quad_control.attitude_controller import (AttitudeController, LYAPUNOV_LAYOUTS,
                                               parameter_specs, TABLE_LAWS)
 from quad_control.controller_parameters import (check_value, CONTROLLER_PARAMETERS,
@@ -57,7 +68,10 @@ from quad_control.input_guard import (cap, Decision, GuardSettings, InputGuard,
 from quad_control.laws.fuzzy_lyapunov import FuzzyLyapunovLaw
 from quad_control.laws.lyapunov import check_gains
 from quad_control.laws.parameters import validated
-from quad_control.reference import ReferenceGenerator
+from quad_control.reference import ghost_triad, ReferenceGenerator
+from quad_msgs_util.attitude_math import quaternion_from_euler
+from quad_msgs_util.interface import (ATTITUDE_REFERENCE_MARKER, ATTITUDE_SETPOINT_QUATERNION,
+                                      RATE_SETPOINT, THRUST_SETPOINT)
 from quad_msgs_util.parameter_table import resolving_file
 from quad_msgs_util.ros import qos_profiles as topics
 from quad_msgs_util.ros.cdr_codec import decode_imu, JointStateEncoder
@@ -73,6 +87,7 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Imu, JointState
 from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import Marker, MarkerArray
 
 LOG_THROTTLE = 2.0  # s between two log lines about the same kind of bad input
 GAINS = ('k1', 'k2', 'k3')
@@ -83,6 +98,10 @@ _LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN}
 FUZZY_RULE_STRENGTHS = 'fuzzy_rule_strengths'
 #: The rule base that moves from rest (ours), named as the remedy when the paper's is stuck.
 FROM_REST_FILE = 'fuzzy_lyapunov_from_rest.yaml'
+#: Least wall time between two reference markers [s]: RViz needs no more than 10 Hz.
+MARKER_PERIOD = 0.1
+#: Colours (r, g, b) of the ghost triad's x, y, z arrows; translucent, so the vehicle shows.
+MARKER_COLOURS = ((1.0, 0.3, 0.3), (0.3, 1.0, 0.3), (0.3, 0.5, 1.0))
 
 __all__ = ['ControllerNode', 'main', 'make_controller', 'trajectory_from_message']
 
@@ -112,9 +131,12 @@ class ControllerNode(Node):
             raise ValueError(f'parameter fuzzy_file: {cap(str(error))}') from None
         self.frame_id = get('frame_id').value
         self.hardware_id = cap(self.vehicle.name, 64)
-        self.guard = InputGuard(GuardSettings(**{name: get(name).value
-                                                 for name in GUARD_PARAMETERS}))
-        self.references = ReferenceGenerator()
+        self.guard = InputGuard(GuardSettings(
+            **{name: get(name).value for name in GUARD_PARAMETERS},
+            max_thrust=self.controller.max_thrust))
+        self.references = ReferenceGenerator(thrust_timeout=get('thrust_timeout').value,
+                                             rate_timeout=get('rate_timeout').value)
+        self._rates_refused_for = ''  # the law the one "takes no body rates" WARN was for
         self.pending_law: Optional[str] = None
         self._fuzzy_loaded: Optional[tuple[str, FuzzyLyapunovLaw]] = None
         self.add_on_set_parameters_callback(self._check_parameters)
@@ -130,6 +152,8 @@ class ControllerNode(Node):
                                                        qos)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos)
         self.rule_strengths_pub = self.create_publisher(JointState, FUZZY_RULE_STRENGTHS, qos)
+        self.marker_pub = self.create_publisher(MarkerArray, ATTITUDE_REFERENCE_MARKER, qos)
+        self._marker_wall = -math.inf
         self.idle_rules = IdleRuleDetector(remedy=self.from_rest_remedy())
         self._rule_names: tuple[Any, list[str]] = (None, [])
         self.monitoring_pubs = (self.reference_pub, self.effort_pub, self.lyapunov_pub,
@@ -143,6 +167,11 @@ class ControllerNode(Node):
                                  inputs)
         self.create_subscription(JointTrajectory, topics.ATTITUDE_TRAJECTORY,
                                  self._on_trajectory_raw, inputs, raw=True)
+        self.create_subscription(QuaternionStamped, ATTITUDE_SETPOINT_QUATERNION,
+                                 self._on_setpoint_quaternion, inputs)
+        self.create_subscription(WrenchStamped, THRUST_SETPOINT, self._on_thrust_setpoint,
+                                 inputs)
+        self.create_subscription(Vector3Stamped, RATE_SETPOINT, self._on_rate_setpoint, inputs)
 
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.updates = 0
@@ -238,6 +267,10 @@ class ControllerNode(Node):
                     self.controller.reset_transients()
             elif name == 'tilt_compensation':
                 self.controller.tilt_compensation = value
+            elif name == 'thrust_timeout':
+                self.references.thrust.timeout = value
+            elif name == 'rate_timeout':
+                self.references.rates.timeout = value
             elif name == 'fuzzy_file' and self._fuzzy_loaded is not None:
                 path, law = self._fuzzy_loaded
                 self._fuzzy_loaded = None
@@ -261,15 +294,65 @@ class ControllerNode(Node):
 
     @stops_quietly
     def _on_setpoint(self, message: Vector3Stamped) -> None:
-        """Hold a new attitude setpoint (cancels a trajectory)."""
-        decision = self.guard.setpoint(vector3_values(message))
+        """Hold a new attitude setpoint (cancels a trajectory and body rates)."""
+        self._hold(self.guard.setpoint(vector3_values(message)), 'setpoint')
+
+    @stops_quietly
+    def _on_setpoint_quaternion(self, message: QuaternionStamped) -> None:
+        """Hold a new attitude setpoint given as a quaternion (decoded, then as Euler's)."""
+        q = message.quaternion
+        self._hold(self.guard.quaternion_setpoint((q.x, q.y, q.z, q.w)),
+                   'quaternion setpoint')
+
+    def _hold(self, decision: Decision, what: str) -> None:
+        """Hold an accepted attitude setpoint: the one path of both setpoint topics."""
         if not self._log(decision):
             return
         setpoint = decision.value
         self.references.set_setpoint(*setpoint)
-        self.get_logger().info(f'setpoint accepted: roll {setpoint[0]:.6f} pitch '
+        self.get_logger().info(f'{what} accepted: roll {setpoint[0]:.6f} pitch '
                                f'{setpoint[1]:.6f} yaw {setpoint[2]:.6f} rad',
                                throttle_duration_sec=1.0)
+
+    def _state_time(self) -> Optional[float]:
+        """Return the latest state's time [s] (the streamed setpoints' clock), if any."""
+        last = self.guard.last_state_ns
+        return None if last is None else last * 1e-9
+
+    @stops_quietly
+    def _on_thrust_setpoint(self, message: WrenchStamped) -> None:
+        """Apply a collective thrust instead of the hover feed-forward (for thrust_timeout)."""
+        f, t = message.wrench.force, message.wrench.torque
+        decision = self.guard.thrust_setpoint((f.x, f.y, f.z), (t.x, t.y, t.z))
+        if not self._log(decision):
+            return
+        starting = self.references.thrust.value is None
+        self.references.set_thrust(decision.value, self._state_time())
+        if starting:
+            self.get_logger().info(
+                f'thrust_setpoint {decision.value:.3f} N replaces the hover feed-forward '
+                f'(each for thrust_timeout {self.references.thrust.timeout:g} s)')
+
+    @stops_quietly
+    def _on_rate_setpoint(self, message: Vector3Stamped) -> None:
+        """Track body rates (for rate_timeout) under a law that takes them; else refuse."""
+        law = self.pending_law or self.controller.law_name
+        unsupported = '' if self.controller.supports_body_rates(law) else law
+        decision = self.guard.rate_setpoint(vector3_values(message), unsupported)
+        if decision.key == 'rate_setpoint_unsupported':
+            if self._rates_refused_for != law:  # once per law: the counter says the rest
+                self._rates_refused_for = law
+                self.get_logger().warning(decision.rejection)
+            return
+        if not self._log(decision):
+            return
+        starting = self.references.rates.value is None
+        self.references.set_body_rates(decision.value, self._state_time())
+        if starting:
+            rates = ', '.join(f'{v:.3f}' for v in decision.value)
+            self.get_logger().info(
+                f'rate_setpoint accepted: tracking body rates ({rates}) rad/s under {law} '
+                f'(each for rate_timeout {self.references.rates.timeout:g} s)')
 
     @stops_quietly
     def _on_trajectory_raw(self, data: bytes) -> None:
@@ -336,12 +419,13 @@ class ControllerNode(Node):
             self.get_logger().info('state is back: commanding again')
             self._publish_diagnostics()
         if self.pending_law is not None:
-            self.controller.switch(self.pending_law, state.time)
-            self.get_logger().info(f'law switched to {self.pending_law} at t={state.time:.3f} s, '
-                                   f'cross-fade {self.controller.blend_time:g} s; '
-                                   f'{self.law_settings(self.pending_law)}')
-            self.pending_law = None
-        reference = self.references.sample(state.time)
+            self._switch(state)
+        reference = self.references.sample(state.time, state.angles)
+        if self.references.events:
+            for event in self.references.events:
+                self.get_logger().warning(event)
+            self.references.events.clear()
+            self._publish_diagnostics()
         try:
             output = self.controller.update(state, reference)
         except (ArithmeticError, ValueError) as error:
@@ -367,7 +451,60 @@ class ControllerNode(Node):
         self.command_pub.publish(self.command_encoder.encode(stamp_ns, output.rotor_speeds,
                                                              output.voltages))
         self._publish_monitoring(stamp_ns, reference.angles, output)
+        self._publish_marker(stamp_ns, state, reference)
         self._watch_fuzzy(stamp_ns, state, reference)
+
+    def _switch(self, state: Any) -> None:
+        """Switch to the pending law; a law without body rates ends rate tracking (level)."""
+        law = self.pending_law
+        self.controller.switch(law, state.time)
+        self.get_logger().info(f'law switched to {law} at t={state.time:.3f} s, '
+                               f'cross-fade {self.controller.blend_time:g} s; '
+                               f'{self.law_settings(law)}')
+        self.pending_law = None
+        self._rates_refused_for = ''
+        if not self.controller.supports_body_rates(law) and \
+                self.references.end_body_rates(state.yaw):
+            self.get_logger().warning(f'rate_setpoint: {law} takes no body rates: rate '
+                                      f'tracking ended, levelled at yaw {state.yaw:.3f} rad')
+
+    def _publish_marker(self, stamp_ns: int, state: Any, reference: Any) -> None:
+        """
+        Publish the reference as a ghost axes triad, while subscribed, 10 Hz at most.
+
+        Three translucent arrows (x red, y green, z blue) in the body frame ``frame_id`` at
+        its origin, turned by the reference relative to the body (conj(q) q_ref): drawn
+        through TF they stand at the vehicle with the reference's world attitude. The
+        controller knows no position, so the body frame is the one that puts them there.
+        """
+        if not self.marker_pub.get_subscription_count():
+            return
+        wall = time.monotonic()
+        if wall - self._marker_wall < MARKER_PERIOD:
+            return
+        self._marker_wall = wall
+        orientation = state.orientation or quaternion_from_euler(*state.angles)
+        stamp = time_from_nanoseconds(stamp_ns)
+        length = 2.0 * self.vehicle.arm_length
+        markers = MarkerArray()
+        for index, (rotation, colour) in enumerate(zip(ghost_triad(orientation,
+                                                                   reference.angles),
+                                                       MARKER_COLOURS)):
+            marker = Marker()
+            marker.header.stamp = stamp
+            marker.header.frame_id = self.frame_id
+            marker.ns = 'attitude_reference'
+            marker.id = index
+            marker.type = Marker.ARROW
+            marker.action = Marker.ADD
+            (marker.pose.orientation.x, marker.pose.orientation.y,
+             marker.pose.orientation.z, marker.pose.orientation.w) = rotation
+            marker.scale.x, marker.scale.y, marker.scale.z = length, 0.1 * length, 0.2 * length
+            marker.color.r, marker.color.g, marker.color.b = colour
+            marker.color.a = 0.5
+            marker.lifetime.nanosec = 500_000_000  # gone half a second after the controller
+            markers.markers.append(marker)
+        self.marker_pub.publish(markers)
 
     def _publish_monitoring(self, stamp_ns: int, angles: tuple, output: Any) -> None:
         """
@@ -480,6 +617,27 @@ class ControllerNode(Node):
                     f't={start:.3f} s (in {wait:.3f} s)')
         return {'trajectory': 'active', **values}, ''
 
+    def streamed_values(self) -> dict[str, str]:
+        """Return the thrust and rate setpoints' /diagnostics values (source, age, expiries)."""
+        now = self._state_time()
+        thrust, rates = self.references.thrust, self.references.rates
+        law = self.pending_law or self.controller.law_name
+        age = thrust.age(now)
+        values = {'thrust': ('hover feed-forward' if thrust.value is None
+                             else f'thrust_setpoint {thrust.value:.3f} N'),
+                  'thrust_setpoint_age_s': '' if age is None else f'{age:.3f}',
+                  'thrust_setpoint_expiries': str(thrust.expiries)}
+        age = rates.age(now)
+        if rates.value is not None:
+            values['rate_setpoint'] = 'tracking ' + ', '.join(f'{v:.3f}' for v in rates.value)
+        elif self.controller.supports_body_rates(law):
+            values['rate_setpoint'] = 'none'
+        else:
+            values['rate_setpoint'] = f'none: {law} takes no body rates (pid, geometric do)'
+        values.update({'rate_setpoint_age_s': '' if age is None else f'{age:.3f}',
+                       'rate_setpoint_expiries': str(rates.expiries)})
+        return values
+
     def lyapunov_layout_text(self) -> str:
         """Say what ``lyapunov`` holds under the active law (/diagnostics key ``lyapunov``)."""
         layout = self.controller.law.lyapunov_layout
@@ -515,6 +673,7 @@ class ControllerNode(Node):
                   'fuzzy_idle_axes': ', '.join(idle) or 'none'}
         values.update(self.guard.values(time.monotonic()))
         values.update(trajectory)
+        values.update(self.streamed_values())
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         array = DiagnosticArray()
         array.header.stamp = self.get_clock().now().to_msg()

@@ -49,8 +49,19 @@ CONTROLLER_PARAMETERS = (
     ParameterSpec('max_trajectory_points', _GUARD.max_trajectory_points, 'a trajectory with '
                   'more points is rejected (size) from its length, before it is decoded',
                   minimum=1, maximum=1_000_000),
+    ParameterSpec('thrust_timeout', 0.5, 'a thrust_setpoint is applied for this long after it '
+                  "came (states' time: /clock with use_sim_time), then the hover feed-forward "
+                  'is back [s]', minimum=0.01, maximum=60.0),
+    ParameterSpec('rate_timeout', 0.5, 'a rate_setpoint is tracked for this long after it came '
+                  "(states' time), then the vehicle is levelled at its heading [s]",
+                  minimum=0.01, maximum=60.0),
+    ParameterSpec('max_rate_setpoint', _GUARD.max_rate_setpoint, 'a rate_setpoint with an axis '
+                  'beyond this is rejected (limit) [rad/s]', minimum=0.01, maximum=100.0),
     ParameterSpec('frame_id', 'base_link', 'body frame of published effort', read_only=True),
 )
 SPECS = by_name(CONTROLLER_PARAMETERS)
 #: The parameters the input guard applies (GuardSettings fields of the same names).
-GUARD_PARAMETERS = ('max_tilt', 'state_timeout', 'max_stamp_jump', 'max_trajectory_points')
+GUARD_PARAMETERS = ('max_tilt', 'state_timeout', 'max_stamp_jump', 'max_trajectory_points',
+                    'max_rate_setpoint')
+#: The timeouts of the streamed setpoints (quad_control.reference.ReferenceGenerator).
+STREAM_TIMEOUTS = {'thrust_timeout': 'thrust', 'rate_timeout': 'rates'}

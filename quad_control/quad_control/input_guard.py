@@ -20,6 +20,23 @@ What it decides (each rule injected by a test):
 * attitude_setpoint: NaN/Inf (``non_finite``, refused); roll or pitch beyond ``max_tilt``
   clamped, yaw beyond +-pi wrapped (accepted, counted as ``clamped_setpoints`` /
   ``wrapped_setpoints``).
+* attitude_setpoint_quaternion (input ``quaternion_setpoint``): NaN/Inf (``non_finite``), a
+  norm not within 1 +- 0.1 (``norm``; the all-zero quaternion among them) are refused; the
+  quaternion is normalised, turned into ZYX roll, pitch, yaw and from there takes the Euler
+  setpoint's own path (the same clamp, counters and notes).
+* thrust_setpoint (``thrust_setpoint``): NaN/Inf (``non_finite``), a force x/y or any torque
+  not exactly 0 (``components``: only a collective thrust along body z is meant), force.z < 0
+  (``negative``: rotors do not pull down) or above ``max_thrust`` (``limit``: the four rotors
+  at full speed; beyond, it is a unit error, not a command to fly clipped) are refused.
+* rate_setpoint (``rate_setpoint``): NaN/Inf (``non_finite``) or any axis beyond
+  ``max_rate_setpoint`` (``limit``, refused: likely deg/s sent as rad/s) are refused, and under
+  a law that takes no body rates (``unsupported``, :meth:`InputGuard.rate_setpoint` is told).
+* The header's frame_id of these setpoints is not interpreted (as for attitude_setpoint, and
+  as MAVROS does with its setpoints): attitudes are ENU world -> FLU body, thrust and rates
+  FLU body, whatever the frame_id says. Their stamps are not checked either: a thrust or rate
+  setpoint's age is counted from its receipt, in the states' time
+  (quad_control.reference.ReferenceGenerator), so a sender's clock, a zero stamp, a replay or a
+  sensor delay never make one stale or fresh.
 * attitude_trajectory: more than ``max_trajectory_points`` points (``size``: refused from the
   count at the front of the bytes, nothing else decoded; issue #12.2), no points (``empty``),
   joint names not distinct roll/pitch/yaw (``joint_names``), rows whose length differs from
@@ -48,12 +65,16 @@ from quad_control.measured_state import AttitudeState, state_from_imu
 from quad_control.reference import AXES, SampledTrajectory
 from quad_control.trajectory_cdr import (IrregularPoints, read_trajectory, TrajectoryArrays,
                                          TrajectoryCdrError, TrajectoryTooLarge)
-from quad_msgs_util.attitude_math import wrap_angle
+from quad_msgs_util.attitude_math import (euler_from_quaternion, normalized_quaternion,
+                                          wrap_angle)
 
 #: Kinds of rejected input per subscription, each counted as ``rejected_<input>_<kind>``.
 INPUT_ERRORS = {
     'imu': ('non_finite', 'quaternion', 'rates', 'stamp', 'output', 'malformed'),
     'setpoint': ('non_finite',),
+    'quaternion_setpoint': ('non_finite', 'norm'),
+    'thrust_setpoint': ('non_finite', 'components', 'negative', 'limit'),
+    'rate_setpoint': ('non_finite', 'limit', 'unsupported'),
     'trajectory': ('size', 'empty', 'joint_names', 'lengths', 'times', 'non_finite', 'tilt',
                    'limits', 'malformed', 'invalid'),
 }
@@ -264,6 +285,64 @@ def clamp_setpoint(values: Sequence[float], max_tilt: float
     return clamped + [yaw], clamp_note, wrap_note
 
 
+def euler_from_setpoint_quaternion(quaternion: Sequence[float]) -> tuple[float, float, float]:
+    """
+    Return the ZYX roll, pitch, yaw [rad] of an attitude quaternion (x, y, z, w).
+
+    Raises InputError: ``non_finite`` for NaN/Inf, ``norm`` for a norm not within
+    1 +- QUATERNION_NORM_TOLERANCE (the IMU's tolerance; hand-typed quaternions with four
+    decimals pass). Normalised before it is converted.
+    """
+    values = tuple(float(v) for v in quaternion)
+    if not all(math.isfinite(v) for v in values):
+        raise InputError('non_finite', f'quaternion {echo(values, 80)}: x, y, z, w must be '
+                         'finite')
+    norm = math.sqrt(sum(v * v for v in values))
+    if not abs(norm - 1.0) <= QUATERNION_NORM_TOLERANCE:
+        raise InputError('norm', f'quaternion {echo(values, 80)} has norm {norm:g}: must be a '
+                         f'unit quaternion (+-{QUATERNION_NORM_TOLERANCE:g})')
+    x, y, z, w = normalized_quaternion(*values)
+    return euler_from_quaternion(x, y, z, w)
+
+
+def collective_thrust(force: Sequence[float], torque: Sequence[float],
+                      max_thrust: float) -> float:
+    """
+    Return the collective thrust [N] of a thrust setpoint (force.z), or raise InputError.
+
+    Kinds: ``non_finite``; ``components`` (force x/y or a torque not 0: this topic carries a
+    collective thrust only, body torques are the controller's); ``negative``; ``limit``
+    (above ``max_thrust``, what the four rotors give at full speed).
+    """
+    values = [float(v) for v in tuple(force) + tuple(torque)]
+    if not all(math.isfinite(v) for v in values):
+        raise InputError('non_finite', f'thrust setpoint force {echo(list(force), 60)} torque '
+                         f'{echo(list(torque), 60)}: must be finite')
+    fx, fy, fz, tx, ty, tz = values
+    if fx or fy or tx or ty or tz:
+        raise InputError('components', f'thrust setpoint force ({fx:g}, {fy:g}, {fz:g}) '
+                         f'torque ({tx:g}, {ty:g}, {tz:g}): only force.z (collective thrust '
+                         '[N]) may be non-zero')
+    if fz < 0.0:
+        raise InputError('negative', f'thrust setpoint {fz:g} N: must be >= 0')
+    if fz > max_thrust:
+        raise InputError('limit', f'thrust setpoint {fz:g} N: above {max_thrust:g} N, what '
+                         'the rotors give at full speed')
+    return fz
+
+
+def body_rate_setpoint(rates: Sequence[float], max_rate: float) -> tuple[float, float, float]:
+    """Return body rates (p, q, r) [rad/s] of a rate setpoint, or raise InputError."""
+    values = tuple(float(v) for v in rates)
+    if not all(math.isfinite(v) for v in values):
+        raise InputError('non_finite', f'rate setpoint {echo(values, 80)}: must be finite '
+                         '(rad/s)')
+    if any(abs(v) > max_rate for v in values):
+        raise InputError('limit', f'rate setpoint {echo(values, 80)} rad/s: beyond '
+                         f'max_rate_setpoint {max_rate:g} rad/s')
+    return values  # type: ignore[return-value]
+
+
 # -- the guard -----------------------------------------------------------------------------------
 @dataclass
 class GuardSettings:
@@ -273,6 +352,9 @@ class GuardSettings:
     state_timeout: float = 0.2
     max_stamp_jump: float = 5.0
     max_trajectory_points: int = 5_000
+    max_rate_setpoint: float = 10.0
+    #: [N] what the rotors give at full speed; the node sets it from its vehicle's mixer
+    max_thrust: float = math.inf
 
 
 @dataclass
@@ -328,12 +410,12 @@ class InputGuard:
         recovered, self.stale = self.stale, False
         return Decision(value=state, recovered=recovered)
 
-    def setpoint(self, values: Sequence[float]) -> Decision:
+    def setpoint(self, values: Sequence[float], source: str = 'setpoint') -> Decision:
         """Validate a setpoint; the value is the (clamped, wrapped) roll, pitch, yaw."""
         try:
             held, clamped, wrapped = clamp_setpoint(values, self.settings.max_tilt)
         except InputError as error:
-            return self.reject('setpoint', error.kind, str(error))
+            return self.reject(source, error.kind, str(error))
         notes = []
         if clamped:
             self.clamped_setpoints += 1
@@ -342,6 +424,43 @@ class InputGuard:
             self.wrapped_setpoints += 1
             notes.append(('setpoint_wrapped', wrapped))
         return Decision(value=held, notes=notes)
+
+    def quaternion_setpoint(self, quaternion: Sequence[float]) -> Decision:
+        """
+        Validate an attitude quaternion (x, y, z, w); the value is as :meth:`setpoint`'s.
+
+        Decoded to roll, pitch, yaw, then the Euler setpoint's path: one clamp, one set of
+        counters for both.
+        """
+        try:
+            angles = euler_from_setpoint_quaternion(quaternion)
+        except InputError as error:
+            return self.reject('quaternion_setpoint', error.kind, str(error))
+        return self.setpoint(angles, 'quaternion_setpoint')
+
+    def thrust_setpoint(self, force: Sequence[float], torque: Sequence[float]) -> Decision:
+        """Validate a thrust setpoint (WrenchStamped's force, torque); the value is T [N]."""
+        try:
+            thrust = collective_thrust(force, torque, self.settings.max_thrust)
+        except InputError as error:
+            return self.reject('thrust_setpoint', error.kind, str(error))
+        return Decision(value=thrust)
+
+    def rate_setpoint(self, rates: Sequence[float], unsupported_by: str = '') -> Decision:
+        """
+        Validate a body-rate setpoint; the value is (p, q, r) [rad/s].
+
+        ``unsupported_by`` names the active law when it takes no body rates: then a valid
+        setpoint is refused too (``unsupported``).
+        """
+        try:
+            values = body_rate_setpoint(rates, self.settings.max_rate_setpoint)
+        except InputError as error:
+            return self.reject('rate_setpoint', error.kind, str(error))
+        if unsupported_by:
+            return self.reject('rate_setpoint', 'unsupported', f'law {unsupported_by} takes '
+                               'no body-rate setpoints (pid and geometric do): ignored')
+        return Decision(value=values)
 
     def trajectory_bytes(self, data: bytes,
                          deserialize: Optional[Callable[[bytes], Any]] = None) -> Decision:
@@ -427,6 +546,7 @@ class InputGuard:
         return values
 
 
-__all__ = ['AXES', 'arrays_from_message', 'clamp_setpoint', 'Decision', 'GuardSettings',
+__all__ = ['AXES', 'arrays_from_message', 'body_rate_setpoint', 'clamp_setpoint',
+           'collective_thrust', 'Decision', 'euler_from_setpoint_quaternion', 'GuardSettings',
            'imu_state', 'INPUT_ERRORS', 'InputError', 'InputGuard', 'trajectory_from_arrays',
            'trajectory_from_message']

@@ -1,9 +1,31 @@
 """
-What the controller tracks: a held setpoint or a sampled attitude trajectory.
+What the controller tracks: a held setpoint, a sampled attitude trajectory or body rates.
 
 Trajectories come as samples (time, roll/pitch/yaw positions, optional rates),
 the way trajectory_msgs/JointTrajectory carries them, and are interpolated with
 cubic Hermite splines when rates are given and linearly otherwise.
+
+Beside the attitude, :class:`ReferenceGenerator` holds the two streamed setpoints of a
+flight stack, each fresh for a timeout after its receipt, counted in the states' time (the
+``t`` of :meth:`ReferenceGenerator.sample`: simulated time in lockstep, the IMU stamps of a
+replay), never from the message's own stamp:
+
+* a collective thrust [N] (``thrust_setpoint``): replaces the hover feed-forward while
+  fresh. When it expires the controller goes back to the hover feed-forward, not to the last
+  thrust: with no altitude loop here, holding a climb or descent thrust would keep climbing or
+  descending, while the feed-forward (weight over the tilt cosine) holds the vertical speed.
+  PX4 likewise leaves offboard control when its setpoint stream stops (COM_OF_LOSS_T).
+* body rates [rad/s] (``rate_setpoint``): while fresh the reference is the measured attitude
+  (no attitude error) with these body rates, which the laws that take them track
+  (:attr:`AttitudeReference.body_rates`). When they expire the vehicle is levelled at its
+  current heading (roll = pitch = 0, yaw = the state's): what a pilot's stabilised mode
+  does; the last attitude setpoint may be far from where the rates took the vehicle.
+
+The latest command wins: a setpoint or trajectory ends the body rates, body rates end a
+trajectory (and replace the held setpoint while they last). The thrust is independent of
+the attitude source. A clock going backwards (a restarted simulation) restarts the age of a
+held thrust or rate from the new time. Every expiry is said once in :attr:`events` (the node
+logs and drains them).
 """
 
 from __future__ import annotations
@@ -11,9 +33,10 @@ from __future__ import annotations
 import bisect
 from dataclasses import dataclass
 import math
-from typing import Optional, Sequence
+from typing import Any, Optional, Sequence
 
 import numpy as np
+from quad_msgs_util.attitude_math import quaternion_from_euler
 from quad_msgs_util.interface import AXIS_NAMES as AXES
 
 
@@ -27,6 +50,11 @@ class AttitudeReference:
     roll_rate: float = 0.0
     pitch_rate: float = 0.0
     yaw_rate: float = 0.0
+    #: collective thrust [N] to apply instead of the hover feed-forward (None: feed-forward)
+    thrust: Optional[float] = None
+    #: body rates (p, q, r) [rad/s] to track instead of an attitude (None: attitude control);
+    #: the angles then are the measured attitude, the angle rates 0
+    body_rates: Optional[tuple[float, float, float]] = None
 
     @property
     def angles(self) -> tuple[float, float, float]:
@@ -174,13 +202,92 @@ PAPER_TRACKING = {'amplitudes': (math.radians(20.0), 0.0, math.radians(10.0)),
                   'frequencies': (0.5, 0.0, 0.1)}
 
 
-class ReferenceGenerator:
-    """Holds the active setpoint, optionally overridden by a trajectory in progress."""
+Quaternion = tuple[float, float, float, float]
 
-    def __init__(self, setpoint: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
+
+def multiply(a: Sequence[float], b: Sequence[float]) -> Quaternion:
+    """Hamilton product a b of quaternions (x, y, z, w): b first, then a."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz)
+
+
+#: Turn the x axis onto x, y and z (an arrow marker points along its x axis).
+_AXIS_TURNS = ((0.0, 0.0, 0.0, 1.0), (0.0, 0.0, math.sqrt(0.5), math.sqrt(0.5)),
+               (0.0, -math.sqrt(0.5), 0.0, math.sqrt(0.5)))
+
+
+def ghost_triad(body: Sequence[float], angles: Sequence[float]) -> list[Quaternion]:
+    """
+    Return the orientations, in the body frame, of arrows along the reference's x, y, z axes.
+
+    ``body`` is the measured attitude (x, y, z, w: body -> world), ``angles`` the reference
+    roll, pitch, yaw. Each is conj(q_body) q_ref q_axis: drawn in the body frame (through TF
+    at the state's stamp) the arrows show the reference's axes in the world, at the vehicle.
+    """
+    x, y, z, w = body
+    relative = multiply((-x, -y, -z, w), quaternion_from_euler(*angles))
+    return [multiply(relative, turn) for turn in _AXIS_TURNS]
+
+
+class StreamedSetpoint:
+    """
+    A value that is fresh for ``timeout`` seconds after its receipt (states' time).
+
+    The receipt time is the latest state's time when the value came (None: it came before
+    any state, so its age starts at the next sample).
+    """
+
+    def __init__(self, name: str, timeout: float) -> None:
+        self.name = name
+        self.timeout = timeout
+        self.value: Any = None
+        self.received: Optional[float] = None
+        self.expired = False
+        self.expiries = 0  # how often a value went stale (/diagnostics)
+
+    def hold(self, value: Any, now: Optional[float]) -> None:
+        """Hold ``value`` from ``now`` (the latest state's time, None before the first)."""
+        self.value, self.received, self.expired = value, now, False
+
+    def clear(self) -> None:
+        """Forget the value (not an expiry)."""
+        self.value, self.received, self.expired = None, None, False
+
+    def fresh(self, t: float) -> bool:
+        """Return whether the value is still fresh at ``t``; False (and expired) once old."""
+        if self.value is None:
+            return False
+        if self.received is None or t < self.received:
+            self.received = t  # the first state after it, or the clock went back
+        if t - self.received > self.timeout:
+            self.value, self.expired = None, True
+            self.expiries += 1
+            return False
+        return True
+
+    def age(self, t: Optional[float]) -> Optional[float]:
+        """Return the age [s] at ``t`` of a held value (None: none held, or no time yet)."""
+        if self.value is None or self.received is None or t is None:
+            return None
+        return max(t - self.received, 0.0)
+
+
+class ReferenceGenerator:
+    """Holds the active setpoint (or trajectory, or body rates) and the streamed thrust."""
+
+    def __init__(self, setpoint: Sequence[float] = (0.0, 0.0, 0.0),
+                 thrust_timeout: float = 0.5, rate_timeout: float = 0.5) -> None:
         self._setpoint = [float(v) for v in setpoint]
         self._trajectory: Optional[SampledTrajectory] = None
         self._start: Optional[float] = 0.0
+        self.thrust = StreamedSetpoint('thrust_setpoint', thrust_timeout)
+        self.rates = StreamedSetpoint('rate_setpoint', rate_timeout)
+        #: one line per expiry since the node last drained it
+        self.events: list[str] = []
 
     @property
     def trajectory(self) -> Optional[SampledTrajectory]:
@@ -192,10 +299,40 @@ class ReferenceGenerator:
         """Start of the trajectory (clock of ``sample``); None until the first sample."""
         return self._start if self._trajectory is not None else None
 
+    @property
+    def setpoint(self) -> tuple[float, float, float]:
+        """Return the attitude held (roll, pitch, yaw) [rad], the rates' fallback aside."""
+        return tuple(self._setpoint)  # type: ignore[return-value]
+
     def set_setpoint(self, roll: float, pitch: float, yaw: float) -> None:
-        """Hold a constant attitude; cancels any trajectory."""
+        """Hold a constant attitude; cancels any trajectory and body rates."""
         self._setpoint = [roll, pitch, yaw]
         self._trajectory = None
+        self.rates.clear()
+
+    def set_thrust(self, thrust: float, now: Optional[float]) -> None:
+        """Apply a collective thrust [N] from ``now`` (latest state's time) for its timeout."""
+        self.thrust.hold(float(thrust), now)
+
+    def set_body_rates(self, rates: Sequence[float], now: Optional[float]) -> None:
+        """Track body rates [rad/s] from ``now`` for their timeout; cancels a trajectory."""
+        self.rates.hold(tuple(float(v) for v in rates), now)
+        self._trajectory = None
+
+    def end_body_rates(self, heading: Optional[float]) -> bool:
+        """
+        End body-rate tracking now (e.g. a law that takes none): level at ``heading``.
+
+        Return whether rates were being tracked. ``heading`` None keeps the held yaw.
+        """
+        if self.rates.value is None:
+            return False
+        self.rates.clear()
+        self._level(heading)
+        return True
+
+    def _level(self, heading: Optional[float]) -> None:
+        self._setpoint = [0.0, 0.0, self._setpoint[2] if heading is None else heading]
 
     def set_trajectory(self, trajectory: SampledTrajectory,
                        start_time: Optional[float]) -> None:
@@ -207,9 +344,33 @@ class ReferenceGenerator:
         """
         self._trajectory = trajectory
         self._start = start_time
+        self.rates.clear()
 
-    def sample(self, t: float) -> AttitudeReference:
-        """Return the reference at time ``t``; when a trajectory ends its last point is held."""
+    def sample(self, t: float,
+               attitude: Optional[Sequence[float]] = None) -> AttitudeReference:
+        """
+        Return the reference at time ``t``; when a trajectory ends its last point is held.
+
+        ``attitude`` is the measured (roll, pitch, yaw): the angles of a body-rate reference,
+        and the heading the vehicle is levelled at when the rates expire (without it, the
+        held setpoint's angles and yaw).
+        """
+        thrust = self.thrust.value if self.thrust.fresh(t) else None
+        if self.thrust.expired:
+            self.thrust.expired = False
+            self.events.append(f'thrust_setpoint: none for more than thrust_timeout '
+                               f"{self.thrust.timeout:g} s (states' time): back to the hover "
+                               'feed-forward')
+        if self.rates.fresh(t):
+            angles = list(attitude) if attitude is not None else list(self._setpoint)
+            return AttitudeReference(*angles, 0.0, 0.0, 0.0, thrust=thrust,
+                                     body_rates=self.rates.value)
+        if self.rates.expired:
+            self.rates.expired = False
+            self._level(None if attitude is None else attitude[2])
+            self.events.append(f'rate_setpoint: none for more than rate_timeout '
+                               f"{self.rates.timeout:g} s (states' time): levelled at yaw "
+                               f'{self._setpoint[2]:.3f} rad')
         angles = list(self._setpoint)
         rates = [0.0, 0.0, 0.0]
         trajectory = self._trajectory
@@ -225,4 +386,4 @@ class ReferenceGenerator:
                 for axis, position in zip(trajectory.axes, positions):
                     self._setpoint[AXES.index(axis)] = position
                 self._trajectory = None
-        return AttitudeReference(*angles, *rates)
+        return AttitudeReference(*angles, *rates, thrust=thrust)

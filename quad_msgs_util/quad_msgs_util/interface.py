@@ -71,11 +71,15 @@ ODOM = 'odom'
 CLOCK = '/clock'
 MOTOR_COMMAND = 'motor_command'
 ATTITUDE_SETPOINT = 'attitude_setpoint'
+ATTITUDE_SETPOINT_QUATERNION = 'attitude_setpoint_quaternion'
+THRUST_SETPOINT = 'thrust_setpoint'
+RATE_SETPOINT = 'rate_setpoint'
 ATTITUDE_TRAJECTORY = 'attitude_trajectory'
 ATTITUDE_REFERENCE = 'attitude_reference'
 CONTROL_EFFORT = 'control_effort'
 LYAPUNOV = 'lyapunov'
 LYAPUNOV_RATE = 'lyapunov_rate'
+ATTITUDE_REFERENCE_MARKER = 'attitude_reference_marker'
 DIAGNOSTICS = '/diagnostics'
 
 TOPICS = (
@@ -88,6 +92,9 @@ TOPICS = (
               'velocity: propeller speed [rad/s]; effort: applied voltage [V]', lazy=True),
     TopicSpec(ODOM, 'nav_msgs/msg/Odometry', 'plant',
               'free flight only: ENU pose and body twist', lazy=True, only_when='free flight'),
+    TopicSpec('battery', 'sensor_msgs/msg/BatteryState', 'plant',
+              'realism battery: pack voltage [V], current (< 0 discharging), charge, 10 Hz',
+              only_when='battery enabled'),
     TopicSpec(CLOCK, 'rosgraph_msgs/msg/Clock', 'plant', 'simulated time (lockstep)',
               only_when='lockstep'),
     TopicSpec(MOTOR_COMMAND, 'sensor_msgs/msg/JointState', 'controller',
@@ -95,6 +102,14 @@ TOPICS = (
               subscriber_qos=STATE),
     TopicSpec(ATTITUDE_SETPOINT, 'geometry_msgs/msg/Vector3Stamped', 'user',
               'x roll, y pitch, z yaw [rad]', qos=None, subscriber_qos=INPUT),
+    TopicSpec(ATTITUDE_SETPOINT_QUATERNION, 'geometry_msgs/msg/QuaternionStamped', 'user',
+              'attitude ENU world -> FLU body (x, y, z, w)', qos=None, subscriber_qos=INPUT),
+    TopicSpec(THRUST_SETPOINT, 'geometry_msgs/msg/WrenchStamped', 'user',
+              'free flight: force.z collective thrust [N], the rest 0', qos=None,
+              subscriber_qos=INPUT),
+    TopicSpec(RATE_SETPOINT, 'geometry_msgs/msg/Vector3Stamped', 'user',
+              'body rates p, q, r [rad/s], FLU (pid, geometric)', qos=None,
+              subscriber_qos=INPUT),
     TopicSpec(ATTITUDE_TRAJECTORY, 'trajectory_msgs/msg/JointTrajectory', 'user',
               'joints roll/pitch/yaw; positions [rad], velocities [rad/s]', qos=None,
               subscriber_qos=INPUT),
@@ -106,6 +121,8 @@ TOPICS = (
               'Lyapunov function per axis', lazy=True),
     TopicSpec(LYAPUNOV_RATE, 'geometry_msgs/msg/Vector3Stamped', 'controller',
               'dV/dt per axis, finite difference between updates', lazy=True),
+    TopicSpec(ATTITUDE_REFERENCE_MARKER, 'visualization_msgs/msg/MarkerArray', 'controller',
+              'the reference attitude as a ghost axes triad at the vehicle, 10 Hz', lazy=True),
     TopicSpec(DIAGNOSTICS, 'diagnostic_msgs/msg/DiagnosticArray', 'plant, controller',
               'status, counters, faults'),
 )

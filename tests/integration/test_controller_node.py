@@ -737,3 +737,192 @@ def test_trajectory_tool_refuses_what_the_controller_would(capsys: Any) -> None:
     trajectory = build_trajectory(args)
     refused, warning = size_problems(trajectory, trajectory_message(trajectory), 9000)
     assert refused is None and 'may be lost on the way' in warning
+
+
+# -- issue #16: the standard setpoint interfaces -------------------------------------------------
+def quaternion_message(values: Sequence[float]) -> Any:
+    from geometry_msgs.msg import QuaternionStamped
+    message = QuaternionStamped()
+    q = message.quaternion
+    q.x, q.y, q.z, q.w = values
+    return message
+
+
+def thrust_message(force: Sequence[float], torque: Sequence[float] = (0.0, 0.0, 0.0)) -> Any:
+    from geometry_msgs.msg import WrenchStamped
+    message = WrenchStamped()
+    message.header.frame_id = 'base_link'
+    f, t = message.wrench.force, message.wrench.torque
+    f.x, f.y, f.z = force
+    t.x, t.y, t.z = torque
+    return message
+
+
+def rate_message(rates: Sequence[float]) -> Any:
+    from geometry_msgs.msg import Vector3Stamped
+    message = Vector3Stamped()
+    message.vector.x, message.vector.y, message.vector.z = rates
+    return message
+
+
+@pytest.mark.integration
+def test_quaternion_setpoint_is_held_like_the_euler_one(ros_domain_id: int) -> None:
+    from quad_msgs_util.attitude_math import quaternion_from_euler
+    with controller(ros_domain_id) as node:
+        now = time.time_ns()
+        node._on_setpoint_quaternion(quaternion_message(quaternion_from_euler(0.2, -0.1, 0.5)))
+        node._on_imu_raw(imu_bytes(now))
+        reference = on(node, 'attitude_reference')[-1].vector
+        assert (reference.x, reference.y, reference.z) == pytest.approx((0.2, -0.1, 0.5))
+        for garbage in ((0.0, 0.0, 0.0, 0.0), (math.nan, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0, 3.0)):
+            node._on_setpoint_quaternion(quaternion_message(garbage))
+        node._on_setpoint_quaternion(quaternion_message(quaternion_from_euler(1.45, 0.0, 0.0)))
+        node._on_imu_raw(imu_bytes(now + 2 * 10**6))
+        assert on(node, 'attitude_reference')[-1].vector.x == 1.3  # max_tilt, as Euler's
+        values = diagnostics(node)
+        assert values['rejected_quaternion_setpoint_norm'] == '2', values
+        assert values['rejected_quaternion_setpoint_non_finite'] == '1'
+        assert values['rejected_quaternion_setpoint'] == '3'
+        assert values['clamped_setpoints'] == '1' and values['level'] == 0
+        lines = [t for _, t in node.log]
+        assert any(t.startswith('quaternion setpoint accepted: roll 0.200000') for t in lines)
+        assert any('rejected quaternion_setpoint (norm)' in t for t in lines)
+
+
+@pytest.mark.integration
+def test_thrust_setpoint_replaces_the_feed_forward_until_it_is_old(ros_domain_id: int) -> None:
+    with controller(ros_domain_id, thrust_timeout=0.3) as node:
+        now = time.time_ns()
+        weight = node.vehicle.mass * node.vehicle.gravity
+        node._on_imu_raw(imu_bytes(now))
+        assert on(node, 'control_effort')[-1].wrench.force.z == pytest.approx(weight)
+        node._on_thrust_setpoint(thrust_message((0.0, 0.0, 8.0)))
+        for garbage in (((0.0, 0.0, -1.0),), ((0.0, 0.0, math.nan),),
+                        ((0.5, 0.0, 8.0),), ((0.0, 0.0, 8.0), (0.0, 0.0, 0.1)),
+                        ((0.0, 0.0, 100.0),)):
+            node._on_thrust_setpoint(thrust_message(*garbage))
+        node._on_imu_raw(imu_bytes(now + 100 * 10**6))
+        assert on(node, 'control_effort')[-1].wrench.force.z == 8.0
+        values = diagnostics(node)
+        assert values['thrust'] == 'thrust_setpoint 8.000 N'
+        assert values['thrust_setpoint_age_s'] == '0.100'
+        for kind in ('negative', 'non_finite', 'components', 'limit'):
+            assert int(values[f'rejected_thrust_setpoint_{kind}']) >= 1, (kind, values)
+        assert values['rejected_thrust_setpoint'] == '5'
+        node._on_imu_raw(imu_bytes(now + 301 * 10**6))  # 0.301 s of states' time: old
+        assert on(node, 'control_effort')[-1].wrench.force.z == pytest.approx(weight)
+        values = diagnostics(node)
+        assert values['thrust'] == 'hover feed-forward'
+        assert values['thrust_setpoint_expiries'] == '1'
+        warnings = [t for level, t in node.log if level == 'warning']
+        assert any('back to the hover feed-forward' in t for t in warnings), warnings
+        assert not any('Traceback' in t for _, t in node.log)
+
+
+@pytest.mark.integration
+def test_rate_setpoint_under_pid_and_refused_once_under_lyapunov(ros_domain_id: int) -> None:
+    with controller(ros_domain_id, rate_timeout=0.2, blend_time=0.0) as node:
+        now = time.time_ns()
+        node._on_imu_raw(imu_bytes(now))
+        for _ in range(5):
+            node._on_rate_setpoint(rate_message((0.5, 0.0, 0.0)))
+        assert node.references.rates.value is None
+        values = diagnostics(node)
+        assert values['rejected_rate_setpoint_unsupported'] == '5'
+        assert values['rate_setpoint'].startswith('none: lyapunov takes no body rates')
+        refusals = [t for level, t in node.log if 'takes no body-rate setpoints' in t]
+        assert refusals == ['rejected rate_setpoint (unsupported): law lyapunov takes no '
+                            'body-rate setpoints (pid and geometric do): ignored']
+        assert set_parameter(node, 'controller', 'pid').successful
+        node._on_rate_setpoint(rate_message((0.5, 0.0, 0.0)))  # the law being switched to
+        node._on_rate_setpoint(rate_message((math.nan, 0.0, 0.0)))
+        node._on_rate_setpoint(rate_message((0.0, 20.0, 0.0)))
+        node._on_imu_raw(imu_bytes(now + 10 * 10**6))
+        effort = on(node, 'control_effort')[-1].wrench.torque
+        assert effort.x > 0.0 and abs(effort.y) < 1e-12  # rolls right, holds pitch
+        values = diagnostics(node)
+        assert values['rate_setpoint'] == 'tracking 0.500, 0.000, 0.000'
+        assert values['rejected_rate_setpoint_non_finite'] == '1'
+        assert values['rejected_rate_setpoint_limit'] == '1'
+        node._on_imu_raw(imu_bytes(now + 211 * 10**6, 0.1))  # old: level at the heading
+        assert on(node, 'attitude_reference')[-1].vector.x == 0.0
+        assert diagnostics(node)['rate_setpoint_expiries'] == '1'
+        assert any('levelled at yaw' in t for level, t in node.log if level == 'warning')
+
+
+@pytest.mark.integration
+def test_reference_marker_is_the_reference_at_the_vehicle(ros_domain_id: int) -> None:
+    from quad_control.reference import multiply
+    with controller(ros_domain_id) as node:
+        now = time.time_ns()
+        node._on_setpoint(setpoint_message(0.3))
+        node._on_imu_raw(imu_bytes(now, 0.1))
+        node._on_imu_raw(imu_bytes(now + 2 * 10**6, 0.1))  # within 0.1 s wall: throttled
+        arrays = on(node, 'attitude_reference_marker')
+        assert len(arrays) == 1 and len(arrays[0].markers) == 3
+        x_arrow = arrays[0].markers[0]
+        assert x_arrow.header.frame_id == 'base_link' and x_arrow.type == x_arrow.ARROW
+        q = x_arrow.pose.orientation
+        body = (math.sin(0.05), 0.0, 0.0, math.cos(0.05))
+        world = multiply(body, (q.x, q.y, q.z, q.w))  # the arrow's attitude in the world
+        assert world == pytest.approx((math.sin(0.15), 0.0, 0.0, math.cos(0.15)), abs=1e-12)
+        assert x_arrow.header.stamp.nanosec == now % NS
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize('topic', ['attitude_setpoint_quaternion', 'thrust_setpoint',
+                                   'rate_setpoint', 'attitude_reference_marker'])
+def test_setpoint_topics_over_dds(ros_domain_id: int, topic: str) -> None:
+    """One DDS smoke per new topic: garbage counted, then a good one in the reference."""
+    import rclpy
+    from geometry_msgs.msg import QuaternionStamped, Vector3Stamped, WrenchStamped
+    from quad_control.controller_node import make_controller
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from visualization_msgs.msg import MarkerArray
+    kinds = {'attitude_setpoint_quaternion': (QuaternionStamped, quaternion_message,
+                                              (0.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0998, 0.995)),
+             'thrust_setpoint': (WrenchStamped, thrust_message, (0.0, 0.0, -2.0),
+                                 (0.0, 0.0, 7.5)),
+             'rate_setpoint': (Vector3Stamped, rate_message, (math.nan, 0.0, 0.0),
+                               (0.0, 0.0, 0.4))}
+    context = rclpy.context.Context()
+    rclpy.init(context=context, domain_id=ros_domain_id)
+    executor = SingleThreadedExecutor(context=context)
+    try:
+        node = make_controller(context=context, parameter_overrides=[
+            Parameter('controller', value='geometric')])
+        peer = rclpy.create_node('setpoint_peer', context=context)
+        executor.add_node(node)
+        executor.add_node(peer)
+        deadline = time.monotonic() + 20.0
+
+        def spin_until(condition: Any, what: str) -> None:
+            while not condition():
+                assert time.monotonic() < deadline, what
+                executor.spin_once(timeout_sec=0.05)
+
+        now = time.time_ns()
+        node._on_imu_raw(imu_bytes(now))
+        if topic == 'attitude_reference_marker':
+            received: list[Any] = []
+            peer.create_subscription(MarkerArray, topic, received.append, 10)
+            spin_until(node.marker_pub.get_subscription_count, 'the listener never matched')
+            node._on_imu_raw(imu_bytes(now + 2 * 10**6))
+            spin_until(lambda: received, 'no marker arrived')
+            assert len(received[0].markers) == 3
+            return
+        msg_type, build, garbage, good = kinds[topic]
+        publisher = peer.create_publisher(msg_type, topic, 10)
+        spin_until(lambda: publisher.get_subscription_count(), 'the controller never matched')
+        source = {'attitude_setpoint_quaternion': 'quaternion_setpoint'}.get(topic, topic)
+        spin_until(lambda: publisher.publish(build(garbage)) or node.guard.rejected[source],
+                   'the garbage was never counted')
+        held = {'attitude_setpoint_quaternion': lambda: node.references.setpoint[2] > 0.19,
+                'thrust_setpoint': lambda: node.references.thrust.value == 7.5,
+                'rate_setpoint': lambda: node.references.rates.value == (0.0, 0.0, 0.4)}[topic]
+        spin_until(lambda: publisher.publish(build(good)) or held(), 'the setpoint never held')
+        assert not node.guard.rejected_kinds.get(f'{source}_unsupported')
+    finally:
+        executor.shutdown()
+        rclpy.try_shutdown(context=context)

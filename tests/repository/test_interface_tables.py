@@ -107,7 +107,8 @@ def test_users_take_names_and_types_from_the_table() -> None:
     assert bag_series.ROTORS is interface.ROTOR_NAMES
     for key, (msgtype, _paths, _extract) in bag_series.TOPICS.items():
         assert msgtype == BY_NAME[key].msgtype, key
-    assert set(bag_series.ALL_KEYS) == set(BY_NAME)
+    # every topic but the reference marker (a picture for RViz, not a time series)
+    assert set(bag_series.ALL_KEYS) == set(BY_NAME) - {'attitude_reference_marker'}
     # a scenario (attitude mode) bag holds everything but free flight's odom
     assert set(RECORDED_TOPICS) == set(BY_NAME) - {'odom'}
     assert set(WRITTEN) <= set(BY_NAME)

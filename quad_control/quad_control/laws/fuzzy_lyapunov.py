@@ -24,6 +24,8 @@ class FuzzyLyapunovLaw:
 
     name = 'fuzzy'
     lyapunov_layout = 'per_axis'
+    #: takes no body-rate setpoints (rate_setpoint): its law is built on the attitude error
+    supports_body_rates = False
 
     def __init__(self, vehicle: VehicleParameters,
                  systems: Optional[Mapping[str, FuzzySystem]] = None,

@@ -27,7 +27,10 @@ floor, the law is Lee's verbatim.
 R comes from the IMU quaternion (``AttitudeState.orientation``; from the Euler angles
 when a state has none), R_d and W_d from the reference's ZYX angles and angle rates;
 the reference carries no accelerations, so dW_d/dt = 0 (the feed-forward term is then
-exact for setpoints and piecewise-constant rates only).
+exact for setpoints and piecewise-constant rates only). A body-rate reference
+(``AttitudeReference.body_rates``, from ``rate_setpoint``) sets R_d = R and W_d = those rates:
+e_R = 0, e_W = W - W_d, so M = J (-k_Omega e_W - W x W_d) + W x J W, Lee's angular velocity
+loop alone (Psi stays 0).
 
 V: Psi, a single number (not a sum over axes), reported in x of ``lyapunov`` (y, z = 0).
 """
@@ -128,6 +131,8 @@ class GeometricLaw:
 
     name = 'geometric'
     lyapunov_layout = 'total'
+    #: body-rate setpoints (rate_setpoint): R_d = R, W_d = the rates (Lee's e_W loop alone)
+    supports_body_rates = True
     PARAMETERS = PARAMETERS
 
     def __init__(self, vehicle: VehicleParameters,
@@ -161,6 +166,11 @@ class GeometricLaw:
                ) -> tuple[float, Vector, Vector, Vector, Matrix]:
         """Return Psi, e_R as used (with the antipodal extension), e_W, W_d, R^T R_d."""
         rotation = self.rotation(state)
+        if reference.body_rates is not None:
+            identity = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+            carried = reference.body_rates
+            e_w = (state.p - carried[0], state.q - carried[1], state.r - carried[2])
+            return 0.0, (0.0, 0.0, 0.0), e_w, carried, identity  # type: ignore[return-value]
         desired = rotation_matrix(reference.roll, reference.pitch, reference.yaw)
         psi, e_r, error = attitude_errors(rotation, desired)  # type: ignore[arg-type]
         if psi > 1.0 and self.floor > 0.0:
@@ -199,8 +209,11 @@ class GeometricLaw:
         (Psi, 0, 0): Lee's attitude error function, not split by axis.
 
         Computed as 2 |vec(q_d^* q)|^2 (= 1 - cos(error angle), the same Psi as the trace
-        form) so that it keeps full relative precision near zero error.
+        form) so that it keeps full relative precision near zero error. 0 under a body-rate
+        reference (R_d = R).
         """
+        if reference.body_rates is not None:
+            return 0.0, 0.0, 0.0
         x, y, z, w = (state.orientation if state.orientation is not None
                       else quaternion_from_euler(state.roll, state.pitch, state.yaw))
         dx, dy, dz, dw = quaternion_from_euler(reference.roll, reference.pitch, reference.yaw)

@@ -64,6 +64,8 @@ class LqrLaw:
 
     name = 'lqr'
     lyapunov_layout = 'per_axis'
+    #: takes no body-rate setpoints (rate_setpoint): its law is built on the attitude error
+    supports_body_rates = False
     PARAMETERS = PARAMETERS
 
     def __init__(self, vehicle: VehicleParameters,

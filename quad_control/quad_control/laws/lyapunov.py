@@ -45,6 +45,8 @@ class LyapunovLaw:
 
     name = 'lyapunov'
     lyapunov_layout = 'per_axis'
+    #: takes no body-rate setpoints (rate_setpoint): its law is built on the attitude error
+    supports_body_rates = False
 
     def __init__(self, vehicle: VehicleParameters,
                  gains: Sequence[float] = DEFAULT_GAINS) -> None:

@@ -14,6 +14,9 @@ Per axis (roll, pitch, yaw), at every update with dt the time since the last one
 The yaw angle error is wrapped to [-pi, pi). The reference rates (Euler angle rates)
 are used as body-rate feed-forward, exact at small angles. Derivative on the
 measurement rather than on the error: a setpoint step gives no derivative kick.
+A body-rate reference (``AttitudeReference.body_rates``, from ``rate_setpoint``) skips
+the angle loop: it is w_sp itself, clamped to +-max_rate per axis (the rate loop alone,
+as in PX4's acro mode).
 The anti-windup follows the mixer (``observe_saturation`` with the mixer's per-axis
 signs, as PX4 does with its allocator's saturation flags), not the law's own clamp
 alone: an integrator keeps integrating toward a torque the motors can give.
@@ -79,6 +82,8 @@ class PidLaw:
 
     name = 'pid'
     lyapunov_layout = 'none'
+    #: body-rate setpoints (rate_setpoint) go straight to the rate loop
+    supports_body_rates = True
     PARAMETERS = PARAMETERS
 
     def __init__(self, vehicle: VehicleParameters,
@@ -121,7 +126,10 @@ class PidLaw:
 
     def rate_setpoints(self, state: AttitudeState,
                        reference: AttitudeReference) -> tuple[float, float, float]:
-        """Angle loop: the body-rate setpoints [rad/s]."""
+        """Angle loop: the body-rate setpoints [rad/s] (a body-rate reference's, clamped)."""
+        if reference.body_rates is not None:
+            return tuple(max(-limit, min(limit, w))  # type: ignore[return-value]
+                         for w, limit in zip(reference.body_rates, self.max_rate))
         errors = (reference.roll - state.roll, reference.pitch - state.pitch,
                   wrap_angle(reference.yaw - state.yaw))
         return tuple(max(-limit, min(limit, kp * e + ff))  # type: ignore[return-value]

@@ -123,6 +123,10 @@ def _imu(cols: Cols, n: int) -> dict[str, np.ndarray]:
     }
 
 
+def _quaternion(cols: Cols, n: int) -> dict[str, np.ndarray]:
+    return {'value': _stack(cols, n, [f'quaternion.{c}' for c in 'xyzw'])}
+
+
 def _wrench(cols: Cols, n: int) -> dict[str, np.ndarray]:
     return {'force': _stack(cols, n, _xyz('wrench.force')),
             'torque': _stack(cols, n, _xyz('wrench.torque'))}
@@ -174,6 +178,9 @@ _READ: dict[str, tuple[list[str], Extractor]] = {
     '/clock': (['clock'], _clock),
     'motor_command': (JOINT_PATHS, joint_state_data),
     'attitude_setpoint': (['header.stamp', 'vector'], _vector3),
+    'attitude_setpoint_quaternion': (['header.stamp', 'quaternion'], _quaternion),
+    'thrust_setpoint': (['header.stamp', 'wrench'], _wrench),
+    'rate_setpoint': (['header.stamp', 'vector'], _vector3),
     'attitude_reference': (['header.stamp', 'vector'], _vector3),
     'control_effort': (['header.stamp', 'wrench'], _wrench),
     'lyapunov': (['header.stamp', 'vector'], _vector3),
