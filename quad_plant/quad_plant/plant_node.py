@@ -29,6 +29,13 @@ tests/integration/test_plant_node.py checks this adapter.
   applies them all, ``refuse`` refuses every command until one is left).
 * Run-time parameter changes are checked in the on-set callback (a rejected value keeps the old
   one) and applied in the post-set callback.
+* Realism (``realism.*`` parameters, quad_plant.realism, all off by default): the imu carries the
+  measured state (noise, bias, estimated orientation, REP-145 covariances) and leaves the plant
+  ``realism.imu.delay`` later, stamped with its measurement time; in lockstep the plant awaits
+  the answer to that stamp and holds it until the next sample leaves the delay line
+  (docs/REALISM.md). ``battery`` (sensor_msgs/BatteryState) at 10 Hz of simulated time; fault
+  starts and ends are logged and put in /diagnostics at once (``last_fault_event``; WARN while
+  a fault is active).
 """
 
 from __future__ import annotations
@@ -51,19 +58,23 @@ from quad_msgs_util.ros.serialized_input import MalformedMessage, read_raw
 from quad_msgs_util.vehicle_parameters import default_vehicle_file, load_vehicle, VehicleFileError
 from quad_plant.disturbance import DisturbanceSchedule, TorquePulse
 from quad_plant.plant_parameters import (check_value, CHECKED, PLANT_PARAMETERS,
-                                         SPECS)
-from quad_plant.simulation import Simulation
+                                         REALISM_PARAMETERS, SPECS)
+from quad_plant.realism import RealismConfigError
+from quad_plant.realism.parameters import realism_from_parameters
+from quad_plant.simulation import PlantState, Simulation
 from quad_plant.supervisor import (cap_text, CommandDecision, PlantSupervisor,
                                    SupervisorSettings)
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMessage
-from sensor_msgs.msg import Imu, JointState
+from sensor_msgs.msg import BatteryState, Imu, JointState
 
 LOG_THROTTLE = 2.0  # s between two log lines about the same kind of bad input
 SOURCES_PERIOD = 0.25  # s (wall) between two counts of the motor_command publishers
 UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'  # rmw's node name of an endpoint whose node is unknown
+BATTERY_TOPIC = 'battery'
+BATTERY_PERIOD_NS = 100_000_000  # simulated time between two BatteryState messages (10 Hz)
 #: Run-time parameters the supervisor reads.
 SUPERVISOR_PARAMETERS = ('command_timeout', 'lockstep_timeout', 'failsafe',
                          'multiple_command_sources')
@@ -84,8 +95,19 @@ class PlantNode(Node):
         mode = get('mode').value
         vehicle_file = get('vehicle_file').value or default_vehicle_file()
         self.vehicle = load_vehicle(vehicle_file)
-        self.sim = Simulation(self.vehicle, mode, get('physics_step').value,
-                              initial_attitude=list(get('initial_attitude').value))
+        try:
+            realism = realism_from_parameters({spec.name: get(spec.name).value
+                                               for spec in REALISM_PARAMETERS})
+            self.sim = Simulation(self.vehicle, mode, get('physics_step').value,
+                                  initial_attitude=list(get('initial_attitude').value),
+                                  realism=realism, imu_rate=get('publish_rate').value)
+        except RealismConfigError as error:
+            raise ValueError(f'parameter {error}') from None
+        self.realism = self.sim.realism
+        #: The imu goes through the realism pipeline (noise, estimate, delay): the plant
+        #: publishes the measured states as they leave the delay line (take_due_states).
+        self.measured = self.sim.sensor_delay_line
+        self.awaited_state: Optional[PlantState] = None
         period = 1.0 / get('publish_rate').value
         self.steps_per_period = self.sim.steps_for(round(period / self.sim.physics_step)
                                                    * self.sim.physics_step)
@@ -123,11 +145,16 @@ class PlantNode(Node):
         self.clock_pub = (self.create_publisher(ClockMessage, topics.CLOCK, qos)
                           if self.lockstep else None)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos)
+        self.battery_pub = (self.create_publisher(BatteryState, BATTERY_TOPIC, qos)
+                            if self.realism is not None and self.realism.battery is not None
+                            else None)
+        self.next_battery_ns = 0
         # Taken raw and read by quad_msgs_util.ros.cdr_codec, like the imu it sends.
         self.command_sub = self.create_subscription(
             JointState, topics.MOTOR_COMMAND, self._on_command_with_info, topics.command_qos(),
             raw=True)
-        self.imu_encoder = ImuEncoder(self.frame_id)
+        self.imu_encoder = ImuEncoder(self.frame_id, self.realism.imu_variances
+                                      if self.realism is not None else (0.0, 0.0, 0.0))
         self.rotor_encoder = JointStateEncoder(topics.ROTOR_NAMES)
 
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -145,7 +172,12 @@ class PlantNode(Node):
             f'vehicle {self.hardware_id} ({cap_text(vehicle_file, 200)}), mode {mode}, '
             f'{self.time_mode}, physics {self.sim.physics_step * 1e3:g} ms, publish '
             f'{1.0 / period:g} Hz, hover {self.vehicle.hover_rotor_speed:.1f} rad/s at '
-            f'{self.sim.hover_voltage:.3f} V')
+            f'{self.sim.hover_voltage:.3f} V'
+            + (f'; realism: {self.realism.status(0)["realism"]} (seed {realism.seed})'
+               if self.realism is not None else ''))
+        if self.realism is not None and realism.wind.enabled and not self.realism.aerodynamic:
+            self.get_logger().warning('realism.wind.enabled but every realism.drag coefficient '
+                                      'is 0: the wind exerts no force and no torque')
 
     # -- parameters -------------------------------------------------------------------
     def _declare_checked(self) -> None:
@@ -180,22 +212,25 @@ class PlantNode(Node):
         self._report()
 
     # -- publishing -------------------------------------------------------------------
-    def _publish_state(self, stamp_ns: int) -> None:
+    def _publish_state(self, stamp_ns: int, snapshot: Optional[PlantState] = None) -> None:
         """
         Publish every sensor topic with one stamp; imu first, since the controller answers it.
 
         attitude, rotor_speeds and odom are built only while someone subscribes to them
         (lazy publishing): at 500 Hz that saves a third of the plant's publishing cost when
-        nothing records or plots them. imu and /clock are always published.
+        nothing records or plots them. imu and /clock are always published. ``snapshot`` is
+        the state to publish (a measured state of the realism pipeline), else the present one.
         """
-        snapshot = self.sim.snapshot()
+        if snapshot is None:
+            snapshot = self.sim.snapshot()
         self.imu_pub.publish(self.imu_encoder.encode(
             stamp_ns, snapshot.orientation, snapshot.angular_velocity, snapshot.specific_force))
         self.states_published += 1
         stamp = time_from_nanoseconds(stamp_ns)
-        if self.clock_pub is not None and stamp_ns >= self.next_clock_ns:
-            self.clock_pub.publish(ClockMessage(clock=stamp))
-            self.next_clock_ns = stamp_ns + self.clock_period_ns
+        if self.clock_pub is not None and self.sim.time_ns >= self.next_clock_ns:
+            # Simulated time now: with an imu delay the states are stamped earlier than it.
+            self.clock_pub.publish(ClockMessage(clock=time_from_nanoseconds(self.sim.time_ns)))
+            self.next_clock_ns = self.sim.time_ns + self.clock_period_ns
         if self.attitude_pub.get_subscription_count():
             self.attitude_pub.publish(vector3_stamped(
                 stamp, self.frame_id, (snapshot.roll, snapshot.pitch, snapshot.yaw)))
@@ -222,6 +257,53 @@ class PlantNode(Node):
         twist.linear.x, twist.linear.y, twist.linear.z = body
         twist.angular.x, twist.angular.y, twist.angular.z = snapshot.angular_velocity
         return odom
+
+    def _publish_measured(self, clock_ns: Optional[int] = None) -> Optional[PlantState]:
+        """
+        Publish the measured states that left the delay line; return the last one (or None).
+
+        Lockstep stamps them with their measurement time; realtime (``clock_ns`` given) with
+        the ROS time less their age in simulated time.
+        """
+        last = None
+        for state in self.sim.take_due_states():
+            stamp = state.time_ns if clock_ns is None else clock_ns - (self.sim.time_ns
+                                                                       - state.time_ns)
+            self._publish_state(stamp, state)
+            last = state
+        return last
+
+    def _after_advance(self) -> None:
+        """Realism reports after each advance: fault starts and ends, the battery topic."""
+        realism = self.realism
+        if realism is None:
+            return
+        for event in realism.take_fault_events(self.sim.steps):
+            self.get_logger().warning(event.message)
+            self.supervisor.diagnostics_due = True
+        if self.battery_pub is not None and self.sim.time_ns >= self.next_battery_ns:
+            self.next_battery_ns = self.sim.time_ns + BATTERY_PERIOD_NS
+            self.battery_pub.publish(self._battery_state())
+        if self.supervisor.diagnostics_due:
+            self._publish_diagnostics()
+
+    def _battery_state(self) -> BatteryState:
+        """Return the pack's state as sensor_msgs/BatteryState, stamped like the states."""
+        assert self.realism is not None
+        fields = self.realism.battery_fields()
+        assert fields is not None
+        message = BatteryState()
+        message.header.stamp = (time_from_nanoseconds(self.sim.time_ns) if self.lockstep
+                                else self.get_clock().now().to_msg())
+        message.header.frame_id = self.frame_id
+        for name in ('voltage', 'temperature', 'current', 'charge', 'capacity',
+                     'design_capacity', 'percentage', 'power_supply_status',
+                     'power_supply_health', 'power_supply_technology', 'present', 'location',
+                     'serial_number'):
+            setattr(message, name, getattr(fields, name))
+        message.cell_voltage = list(fields.cell_voltage)
+        message.cell_temperature = list(fields.cell_temperature)
+        return message
 
     def _finished(self) -> bool:
         """Tell whether max_sim_time is reached; stop the plant (and the process if asked)."""
@@ -256,10 +338,31 @@ class PlantNode(Node):
             self._publish_diagnostics()
 
     # -- lockstep ---------------------------------------------------------------------
-    def _lockstep_publish(self) -> None:
-        """Publish the current state and wait for its answer."""
-        self.supervisor.state_published(time.monotonic(), self.sim.time_ns)
-        self._publish_state(self.sim.time_ns)
+    def _lockstep_publish(self, again: bool = False) -> None:
+        """
+        Publish the current state and wait for its answer (``again``: the awaited one again).
+
+        With the realism imu the state is the measured one that leaves the delay line now,
+        awaited by its measurement stamp; before the first one is out (the first
+        ``realism.imu.delay``) the plant holds the hover voltages without waiting.
+        """
+        if not self.measured:
+            self.supervisor.state_published(time.monotonic(), self.sim.time_ns)
+            self._publish_state(self.sim.time_ns)
+            return
+        if again and self.awaited_state is not None:
+            self.supervisor.state_published(time.monotonic(), self.awaited_state.time_ns)
+            self._publish_state(self.awaited_state.time_ns, self.awaited_state)
+            return
+        states = self.sim.take_due_states()
+        while not states:
+            self.sim.advance_steps((self.sim.hover_voltage,) * 4, self.sim.steps_to_next_state())
+            self._after_advance()
+            states = self.sim.take_due_states()
+        self.awaited_state = states[-1]
+        self.supervisor.state_published(time.monotonic(), self.awaited_state.time_ns)
+        for state in states:
+            self._publish_state(state.time_ns, state)
 
     @stops_quietly
     def _lockstep_watchdog(self) -> None:
@@ -274,7 +377,7 @@ class PlantNode(Node):
         republish = self.supervisor.lockstep_watchdog(time.monotonic(), self.sim.time)
         self._report()
         if republish:
-            self._lockstep_publish()
+            self._lockstep_publish(again=True)
 
     # -- realtime ---------------------------------------------------------------------
     @stops_quietly
@@ -290,7 +393,11 @@ class PlantNode(Node):
         self._report()
         if due > 0:
             self.sim.advance_steps(voltages, min(due, 10 * self.steps_per_period))
-        self._publish_state(self.get_clock().now().nanoseconds)
+            self._after_advance()
+        if self.measured:
+            self._publish_measured(self.get_clock().now().nanoseconds)
+        else:
+            self._publish_state(self.get_clock().now().nanoseconds)
 
     # -- commands ---------------------------------------------------------------------
     @stops_quietly
@@ -327,11 +434,15 @@ class PlantNode(Node):
         if self.supervisor.has_news:
             self._report()
         if decision.step:
-            self.sim.advance_steps(decision.voltages, self.steps_per_period)
-            if self._finished():
-                self._publish_state(self.sim.time_ns)
-            else:
+            self.sim.advance_steps(decision.voltages, self.sim.steps_to_next_state()
+                                   if self.measured else self.steps_per_period)
+            self._after_advance()
+            if not self._finished():
                 self._lockstep_publish()
+            elif self.measured:
+                self._publish_measured()
+            else:
+                self._publish_state(self.sim.time_ns)
         return decision
 
     # -- command sources --------------------------------------------------------------
@@ -361,6 +472,12 @@ class PlantNode(Node):
         status.message = report.message
         values = dict(report.values)
         values['states_published'] = str(self.states_published)
+        if self.realism is not None:
+            values.update(self.realism.status(self.sim.steps))
+            active = self.realism.active_faults(self.sim.steps)
+            if active and report.level == 0:
+                status.level = bytes([1])  # WARN while an injected fault is active
+                status.message = cap_text(f'{report.message}; motor fault: {"; ".join(active)}')
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         array = DiagnosticArray()
         # One time base per bag: lockstep states are stamped in simulated time, so is this.

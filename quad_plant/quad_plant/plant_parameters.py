@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from quad_msgs_util.parameter_table import (by_name, check_value,  # noqa: F401 - re-exported
                                             ParameterSpec)
+from quad_plant.realism.parameters import REALISM_PARAMETERS
 from quad_plant.simulation import MODES
 from quad_plant.supervisor import FAILSAFES, SOURCE_POLICIES, TIME_MODES
 
@@ -58,6 +59,8 @@ PLANT_PARAMETERS = (
                   0.0, 1e6),
     ParameterSpec('disturbance_torque', [0.0, 0.0, 0.0], 'torque pulse, body FLU [N m]',
                   read_only=True, length=3),
+    # realism.* (quad_plant.realism.parameters): sensor, power, fault and wind models, all off
+    *REALISM_PARAMETERS,
 )
 #: Parameters rclpy declares itself on every node; their overrides are checked all the same.
 RCLPY_PARAMETERS = (

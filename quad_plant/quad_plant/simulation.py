@@ -10,14 +10,14 @@ The attitude is integrated as a unit quaternion by default (``attitude_model``
 pitch +-90 degrees; the Euler angles are outputs. 'euler' integrates ZYX Euler
 angles as the first releases did (singular at pitch +-90 degrees, initial pitch
 limited to +-89 degrees); both agree with a DOP853 reference to 1e-11 rad
-(quad_plant/test/test_dynamics.py).
+(tests/test_dynamics.py).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Sequence
+from typing import Optional, Sequence
 
 from quad_msgs_util.attitude_math import (euler_from_quaternion, normalized_quaternion,
                                           quaternion_from_euler, rotation_matrix,
@@ -27,6 +27,9 @@ from quad_msgs_util.vehicle_parameters import VehicleParameters
 from quad_plant.disturbance import DisturbanceSchedule
 from quad_plant.dynamics import ATTITUDE_MODELS, LAYOUTS, make_derivative
 from quad_plant.integrator import rk4_step
+from quad_plant.realism.config import RealismConfig
+from quad_plant.realism.plant_models import PlantRealism
+from quad_plant.realism.rotor_dynamics import make_realistic_derivative
 
 MODES = ('attitude', 'free_flight')
 
@@ -89,7 +92,16 @@ class Simulation(StepClock):
                  initial_attitude: Sequence[float] = (0.0, 0.0, 0.0),
                  initial_rates: Sequence[float] = (0.0, 0.0, 0.0),
                  initial_position: Sequence[float] = (0.0, 0.0, 0.0),
-                 attitude_model: str = 'quaternion') -> None:
+                 attitude_model: str = 'quaternion',
+                 realism: Optional[RealismConfig] = None, imu_rate: Optional[float] = None,
+                 vehicle_index: int = 0) -> None:
+        """
+        Build the plant at rest at its hover speed.
+
+        ``realism`` (quad_plant.realism, off when None or inactive) adds sensor, power, fault
+        and wind models; ``imu_rate`` [Hz] is the rate the IMU samples at (the plant's publish
+        rate), ``vehicle_index`` picks the vehicle's own random streams.
+        """
         if mode not in MODES:
             raise ValueError(f'mode = {mode!r}: must be one of {", ".join(MODES)}')
         if attitude_model not in ATTITUDE_MODELS:
@@ -132,6 +144,21 @@ class Simulation(StepClock):
         self.steps = 0
         self.disturbances = DisturbanceSchedule()
         self.disturbance: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        #: The realism models (None: off, the plant of the paper, bit for bit).
+        self.realism: Optional[PlantRealism] = None
+        self._realistic_derivative = None
+        self._drag_force = (0.0, 0.0, 0.0)
+        if realism is not None and realism.active:
+            self.realism = PlantRealism(realism, vehicle, self.free_flight, physics_step,
+                                        imu_rate, self.snapshot().orientation, vehicle_index)
+            if self.realism.per_rotor:
+                if attitude_model != 'quaternion':
+                    raise ValueError(f'attitude_model = {attitude_model!r}: realism faults and '
+                                     'free-flight drag need attitude_model quaternion')
+                self._realistic_derivative = make_realistic_derivative(vehicle,
+                                                                       self.free_flight)
+            if self.realism.is_sample_step(0):
+                self.realism.measure(0, self.snapshot())
 
     def advance(self, voltages: Sequence[float], duration: float) -> None:
         """Hold ``voltages`` [V] for ``duration`` seconds of simulated time."""
@@ -145,6 +172,9 @@ class Simulation(StepClock):
         held = tuple(min(max(float(v), motor.voltage_min), motor.voltage_max)
                      for v in voltages)
         self._voltages = held
+        if self.realism is not None:
+            self._advance_with_realism(held, count)
+            return
         derivative, dt = self._derivative, self.physics_step
         rotors = self._rotor_indices
         quaternion = self.attitude_model == 'quaternion'
@@ -163,6 +193,78 @@ class Simulation(StepClock):
                 state[0:4] = normalized_quaternion(*state[0:4])
             self.state = state
             self.steps += 1
+
+    def _advance_with_realism(self, held: tuple[float, ...], count: int) -> None:
+        """
+        :meth:`advance_steps` with the realism models (quad_plant.realism.plant_models).
+
+        Per step: applied voltages (stuck motors, battery cap), fault factors, one wind step
+        and the drag of that instant (held over the step, as the disturbance pulse is), the
+        RK4 step, the battery's draw, and the IMU sample when one falls due.
+        """
+        models = self.realism
+        assert models is not None
+        dt = self.physics_step
+        layout = self.layout
+        rotors = self._rotor_indices
+        quaternion = self.attitude_model == 'quaternion'
+        realistic = self._realistic_derivative
+        for _ in range(count):
+            step = self.steps
+            if self.inflow_dependent:
+                self._update_rotor_factors()
+            if self.disturbances.pulses:
+                self.disturbance = self.disturbances.torque_at(self.time)
+            voltages = models.applied_voltages(step, held)
+            speeds = self.state[layout.rotors]
+            torque = self.disturbance
+            if models.aerodynamic:
+                velocity = self.state[layout.velocity] if self.free_flight else (0.0, 0.0, 0.0)
+                force, drag_torque = models.aerodynamic_wrench(
+                    self.rotation(), velocity, self.state[layout.rates], speeds)
+                self._drag_force = force
+                torque = (torque[0] + drag_torque[0], torque[1] + drag_torque[1],
+                          torque[2] + drag_torque[2])
+            if realistic is not None:
+                torque_scale, thrust_scale, drag_scale = models.scales(step)
+                state = rk4_step(realistic, self.state, dt, voltages, self._b, self._d,
+                                 torque, torque_scale, thrust_scale, drag_scale,
+                                 self._drag_force)
+            else:
+                state = rk4_step(self._derivative, self.state, dt, voltages, self._b,
+                                 self._d, torque)
+            for index in rotors:
+                if state[index] < 0.0:
+                    state[index] = 0.0
+            if quaternion:
+                state[0:4] = normalized_quaternion(*state[0:4])
+            models.draw_power(step, voltages, speeds)
+            self.state = state
+            self.steps += 1
+            self._voltages = voltages
+            if models.is_sample_step(self.steps):
+                models.measure(self.steps, self.snapshot())
+
+    @property
+    def sensor_delay_line(self) -> bool:
+        """Whether the IMU goes through the realism pipeline (noise, estimate, rate, delay)."""
+        return self.realism is not None and self.realism.imu is not None
+
+    def take_due_states(self) -> list[PlantState]:
+        """
+        Return the measured states whose transport delay has elapsed now, oldest first.
+
+        Each is stamped with its measurement time (``time_ns``), its imu fields measured (noise,
+        bias, estimated orientation), the rest the truth at that instant. Only with
+        :attr:`sensor_delay_line`; otherwise the state is :meth:`snapshot`.
+        """
+        assert self.realism is not None
+        return self.realism.due_states(self.steps)
+
+    def steps_to_next_state(self) -> int:
+        """Physics steps until the next measured state leaves the delay line (>= 1)."""
+        assert self.realism is not None
+        return self.realism.steps_to_next_state(self.steps)
 
     def rotation(self) -> tuple[tuple[float, ...], ...]:
         """Body-to-world rotation matrix now (exact at any attitude with the quaternion)."""
@@ -208,8 +310,17 @@ class Simulation(StepClock):
                          math.cos(roll) * math.cos(pitch))
         g = self.vehicle.gravity
         if self.free_flight:
-            thrust = self._b * (w1 * w1 + w2 * w2 + w3 * w3 + w4 * w4)
-            force = (0.0, 0.0, thrust / self.vehicle.mass)
+            mass = self.vehicle.mass
+            if self._realistic_derivative is None:
+                thrust = self._b * (w1 * w1 + w2 * w2 + w3 * w3 + w4 * w4)
+                force = (0.0, 0.0, thrust / mass)
+            else:
+                # Per-rotor thrust (faults) and the drag force held over the last step.
+                thrust_scale = self.realism.scales(max(self.steps - 1, 0))[1]  # type: ignore
+                thrust = self._b * sum(s * w * w for s, w in zip(
+                    thrust_scale, (w1, w2, w3, w4)))
+                fx, fy, fz = self._drag_force
+                force = (fx / mass, fy / mass, (thrust + fz) / mass)
             position = tuple(self.state[layout.position])
             velocity = tuple(self.state[layout.velocity])
         else:

@@ -136,8 +136,8 @@ def test_zero_coefficients_give_no_wrench():
     (lambda: WindConfig.from_mapping({'speed': 3}), r"realism\.wind: unknown key 'speed'"),
     (lambda: WindConfig(altitude=400.0), r'realism\.wind\.altitude = 400: must be'),
     (lambda: WindConfig(speed_20ft=-1.0), r'realism\.wind\.speed_20ft = -1'),
-    (lambda: DragParameters(body=(0.1, 0.1)), r'aero_drag\.body = .*list of 3'),
-    (lambda: DragParameters(rotor=(-1.0, 0.0)), r'aero_drag\.rotor\[0\] = -1'),
+    (lambda: DragParameters(body=(0.1, 0.1)), r'realism\.drag\.body = .*list of 3'),
+    (lambda: DragParameters(rotor=(-1.0, 0.0)), r'realism\.drag\.rotor\[0\] = -1'),
 ])
 def test_configuration_errors_name_the_key(build, message):
     with pytest.raises(RealismConfigError, match=message):

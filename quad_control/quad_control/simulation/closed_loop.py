@@ -4,6 +4,11 @@ The in-process closed loop: plant, controller and reference in one Python proces
 It performs, step for step, what the plant and controller nodes do over DDS in
 lockstep: snapshot, IMU quaternion to attitude state, controller update, hold
 the voltages for one control period.
+
+With the realism IMU (noise, estimated orientation, transport delay: quad_plant.realism) it
+follows the plant node's lockstep rule for it (docs/REALISM.md): the controller answers each
+measured state as it leaves the delay line, stamped with its measurement time; the plant holds
+the hover voltages until the first one is out, and then each answer until the next.
 """
 
 from __future__ import annotations
@@ -24,12 +29,16 @@ class ClosedLoopLog:
     plant: list[PlantState] = field(default_factory=list)
     references: list[AttitudeReference] = field(default_factory=list)
     outputs: list[ControlOutput] = field(default_factory=list)
+    #: Diagonal variances (orientation, angular velocity, acceleration) of the imu messages.
+    imu_variances: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 def run_closed_loop(simulation: Simulation, controller: AttitudeController,
                     references: ReferenceGenerator, duration: float, control_period: float,
                     on_step: Optional[Callable[[int, int], None]] = None) -> ClosedLoopLog:
     """Run for ``duration`` seconds of simulated time and log every control step."""
+    if simulation.sensor_delay_line:
+        return _run_measured(simulation, controller, references, duration, on_step)
     steps_per_control = simulation.steps_for(control_period)
     count = round(duration / control_period)
     log = ClosedLoopLog()
@@ -45,4 +54,41 @@ def run_closed_loop(simulation: Simulation, controller: AttitudeController,
         simulation.advance_steps(output.voltages, steps_per_control)
         if on_step is not None:
             on_step(index + 1, count)
+    return log
+
+
+def _run_measured(simulation: Simulation, controller: AttitudeController,
+                  references: ReferenceGenerator, duration: float,
+                  on_step: Optional[Callable[[int, int], None]]) -> ClosedLoopLog:
+    """
+    :func:`run_closed_loop` with the realism IMU: what the lockstep plant node does with it.
+
+    The plant steps to the next release of a measured state, the controller answers it (its
+    stamp is the measurement time), and the plant holds the answer until the next release,
+    up to ``duration`` of simulated time (as the node's ``max_sim_time``).
+    """
+    end = simulation.steps_for(duration)
+    period = simulation.realism.imu.period_steps  # type: ignore[union-attr]
+    total = max(1, -(-end // period))
+    log = ClosedLoopLog(imu_variances=simulation.realism.imu_variances)  # type: ignore
+    states = simulation.take_due_states()
+    if not states:  # the first sample is still in the delay line: hold the hover voltages
+        simulation.advance_steps((simulation.hover_voltage,) * 4,
+                                 simulation.steps_to_next_state())
+        states = simulation.take_due_states()
+    index = 0
+    while simulation.steps < end:
+        snapshot = states[-1]
+        state = state_from_imu(snapshot.time_ns, snapshot.orientation,
+                               snapshot.angular_velocity)
+        reference = references.sample(state.time)
+        output = controller.update(state, reference)
+        log.plant.extend(states)
+        log.references.extend([reference] * len(states))
+        log.outputs.extend([output] * len(states))
+        simulation.advance_steps(output.voltages, simulation.steps_to_next_state())
+        states = simulation.take_due_states()
+        index += 1
+        if on_step is not None:
+            on_step(min(index, total), total)
     return log

@@ -13,12 +13,15 @@ import os
 from typing import Any, Mapping, Optional
 
 from quad_control.attitude_controller import LAWS, split_law_parameters, TABLE_LAWS
+from quad_control.fuzzy.system_file import default_fuzzy_file
 from quad_control.laws.parameters import defaults, validated
 from quad_control.reference import (PAPER_TRACKING, ReferenceGenerator, SampledTrajectory,
                                     sinusoid_trajectory)
 from quad_msgs_util.vehicle_parameters import default_vehicle_file
 from quad_msgs_util.yaml_reader import read_yaml
 from quad_plant.disturbance import TorquePulse
+from quad_plant.realism import realism_from_mapping, RealismConfig, RealismConfigError
+from quad_plant.realism.faults import FaultSchedule
 from quad_plant.simulation import MODES
 
 TIME_MODES = ('lockstep', 'realtime')
@@ -26,7 +29,7 @@ ANALYSES = ('step', 'tracking')
 KEYS = {'name', 'description', 'vehicle', 'controller_vehicle', 'controller', 'gains',
         'fuzzy_file', 'mode', 'time_mode', 'physics_step', 'control_rate', 'duration',
         'initial_attitude_deg', 'setpoint_deg', 'trajectory', 'disturbance', 'analysis',
-        'paper', 'parameters'}
+        'paper', 'parameters', 'realism'}
 #: Initial roll and pitch may be anything the plant's quaternion model takes; setpoints
 #: and trajectories stay within this (the controller clamps them to max_tilt anyway).
 INITIAL_TILT_LIMIT = 180.0
@@ -64,6 +67,8 @@ class Scenario:
     #: law table parameters by full name (``pid.roll_rate_p``), as the controller node
     #: declares them; empty = every law's defaults
     law_parameters: Mapping[str, float] = field(default_factory=dict)
+    #: sensor, power, fault and wind models (quad_plant.realism); the default is all off
+    realism: RealismConfig = field(default_factory=RealismConfig)
 
     @property
     def control_period(self) -> float:
@@ -134,8 +139,18 @@ def _triple(data: Mapping[str, Any], key: str, path: str, default: Any = None,
     return tuple(float(v) for v in value)
 
 
+def _fuzzy_path(value: str, path: str) -> str:
+    """Resolve a rule-base name shipped with quad_control, or a path relative to the scenario."""
+    if value.endswith('.yaml') or os.sep in value:
+        return os.path.normpath(os.path.join(os.path.dirname(path), value))
+    try:
+        return default_fuzzy_file(value)
+    except (OSError, ValueError) as error:
+        raise _fail(path, 'fuzzy_file', str(error)) from None
+
+
 def _vehicle_path(value: Any, path: str, key: str) -> str:
-    """Resolve a vehicle name shipped with quad_plant, or a path relative to the scenario."""
+    """Resolve a vehicle name shipped with quad_msgs_util, or a path relative to the scenario."""
     if not isinstance(value, str) or not value:
         raise _fail(path, key, f'{value!r} must be a vehicle name (os4) or a YAML path')
     if value.endswith('.yaml'):
@@ -146,7 +161,7 @@ def _vehicle_path(value: Any, path: str, key: str) -> str:
     try:
         return default_vehicle_file(value)
     except ValueError:
-        raise _fail(path, key, f'{value!r}: no vehicle of that name in quad_plant/config'
+        raise _fail(path, key, f'{value!r}: no vehicle of that name in quad_msgs_util/config'
                     ) from None
 
 
@@ -180,9 +195,15 @@ def scenario_from_mapping(data: Any, path: str) -> Scenario:
     if fuzzy_file is not None:
         if not isinstance(fuzzy_file, str):
             raise _fail(path, 'fuzzy_file', f'{fuzzy_file!r} must be a path')
-        fuzzy_file = os.path.normpath(os.path.join(os.path.dirname(path), fuzzy_file))
+        fuzzy_file = _fuzzy_path(fuzzy_file, path)
     physics_step = _number(data, 'physics_step', path, 0.001, 0.0, 0.01)
-    control_rate = _number(data, 'control_rate', path, 500.0, 0.0, 2000.0)
+    realism = _realism(data.get('realism'), path, mode, physics_step)
+    rate_default = 500.0 if realism.imu.update_rate is None else realism.imu.update_rate
+    control_rate = _number(data, 'control_rate', path, rate_default, 0.0, 2000.0)
+    if realism.imu.update_rate is not None and realism.imu.update_rate != control_rate:
+        raise _fail(path, 'realism.imu.update_rate', f'{realism.imu.update_rate:g} Hz must '
+                    f'equal control_rate {control_rate:g} Hz (the controller answers every '
+                    'imu sample); give one of them')
     steps = round(1.0 / control_rate / physics_step)
     if steps < 1 or abs(steps * physics_step - 1.0 / control_rate) > 1e-9:
         raise _fail(path, 'control_rate', f'{control_rate}: 1/control_rate must be a '
@@ -233,6 +254,10 @@ def scenario_from_mapping(data: Any, path: str) -> Scenario:
             isinstance(v, (int, float)) and not isinstance(v, bool) for v in paper.values()):
         raise _fail(path, 'paper', 'must map metric names to numbers')
     law_parameters = _law_parameters(data.get('parameters'), path)
+    try:
+        realism.imu.timing(physics_step, control_rate)
+    except RealismConfigError as error:
+        raise ScenarioError(f'{path}: {error}') from None
     description = data.get('description', '')
     return Scenario(
         name=name, path=path, description=str(description), vehicle_file=vehicle,
@@ -244,7 +269,24 @@ def scenario_from_mapping(data: Any, path: str) -> Scenario:
         setpoint=(None if setpoint is None
                   else tuple(math.radians(v) for v in setpoint)),  # type: ignore
         trajectory=trajectory, disturbance=disturbance, analysis=kind, transient=transient,
-        paper={k: float(v) for k, v in paper.items()}, law_parameters=law_parameters)
+        paper={k: float(v) for k, v in paper.items()}, law_parameters=law_parameters,
+        realism=realism)
+
+
+def _realism(value: Any, path: str, mode: str, physics_step: float) -> RealismConfig:
+    """
+    Validate ``realism:`` (quad_plant.realism.config): keys, ranges, plant mode, whole steps.
+
+    Fault times are checked against the physics step here, so a bad file fails at load time
+    with the key named, not when the plant starts.
+    """
+    try:
+        realism = realism_from_mapping(value)
+        realism.check_plant_mode(mode)
+        FaultSchedule(realism.faults, physics_step)
+    except RealismConfigError as error:
+        raise ScenarioError(f'{path}: {error}') from None
+    return realism
 
 
 def _law_parameters(value: Any, path: str) -> dict[str, float]:

@@ -9,6 +9,7 @@ with SIGINT and returns the bag. It never interprets the physics itself.
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import signal
@@ -19,6 +20,7 @@ from typing import Callable, Optional, Sequence
 from quad_control.simulation.scenario import Scenario
 from quad_msgs_util.cli.managed_process import ManagedProcess
 from quad_msgs_util.interface import ATTITUDE_MODE_TOPICS
+from quad_plant.realism.parameters import realism_parameters
 
 #: Topics every scenario bag holds: all of an attitude-mode run (the interface table's).
 RECORDED_TOPICS = ATTITUDE_MODE_TOPICS
@@ -68,6 +70,8 @@ def _parameter_args(parameters: dict[str, object], prefix: str = '') -> list[str
             text = repr(value)
         elif isinstance(value, (list, tuple)):
             text = '[' + ', '.join(repr(float(v)) for v in value) + ']'
+        elif isinstance(value, str) and value[:1] in '[{':
+            text = json.dumps(value)  # YAML flow text (realism.faults): a string, not a list
         else:
             text = str(value)
         args += ['-p', f'{prefix}{name}:={text}']
@@ -84,6 +88,8 @@ def plant_parameters(scenario: Scenario, lockstep: bool) -> dict[str, object]:
         'max_sim_time': scenario.duration, 'exit_when_done': True,
         'min_subscribers': 2,
     }
+    if scenario.realism.active:  # realism.* (quad_plant.realism.parameters)
+        parameters.update(realism_parameters(scenario.realism))
     if scenario.disturbance is not None:
         parameters.update({'disturbance_start': scenario.disturbance.start,
                            'disturbance_duration': scenario.disturbance.duration,

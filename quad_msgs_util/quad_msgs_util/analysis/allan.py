@@ -116,3 +116,50 @@ def allan_figure(path: Path, samples: np.ndarray, sample_period: float,
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     return path
+
+
+#: IMU noise keys (Kalibr names) the figures draw reference lines for.
+NOISE_KEYS = ('gyroscope_noise_density', 'gyroscope_random_walk',
+              'accelerometer_noise_density', 'accelerometer_random_walk')
+#: Fewest samples for an Allan deviation worth drawing.
+MIN_ALLAN_SAMPLES = 100
+
+
+def imu_allan(t: np.ndarray, angular_velocity: np.ndarray, linear_acceleration: np.ndarray,
+              outdir: Path, noise: dict[str, float] | None = None,
+              start: float = 0.0) -> tuple[dict[str, Path], dict[str, dict[str, float]]]:
+    """
+    Allan deviation figures of a recorded imu (a vehicle held at rest), and what they read.
+
+    ``t`` [s] (sorted, from the bag's stamps), rates and specific forces (N, 3); samples before
+    ``start`` (the analysis transient) are left out. ``noise`` (Kalibr keys, see
+    :data:`NOISE_KEYS`) adds the configured model's -1/2 and +1/2 lines. Returns
+    ({'allan_gyroscope': png, 'allan_accelerometer': png}, {sensor: {'sample_period',
+    'samples', 'noise_density'}}) where ``noise_density`` is sigma(tau) sqrt(tau) at the
+    tau nearest 10 samples (white-noise region), the mean over the three axes. Nothing when
+    fewer than :data:`MIN_ALLAN_SAMPLES` samples remain.
+    """
+    t = np.asarray(t, dtype=float)
+    keep = t >= t[0] + start if len(t) else np.zeros(0, dtype=bool)
+    if keep.sum() < MIN_ALLAN_SAMPLES:
+        return {}, {}
+    period = float(np.median(np.diff(t[keep])))
+    noise = noise or {}
+    figures: dict[str, Path] = {}
+    readings: dict[str, dict[str, float]] = {}
+    for sensor, samples, unit in (('gyroscope', angular_velocity, 'rad/s'),
+                                  ('accelerometer', linear_acceleration, 'm/s^2')):
+        y = np.asarray(samples, dtype=float)[keep]
+        y = y[np.all(np.isfinite(y), axis=1)]
+        if len(y) < MIN_ALLAN_SAMPLES or not period > 0.0:
+            continue
+        figures[f'allan_{sensor}'] = allan_figure(
+            Path(outdir) / f'allan_{sensor}.png', y, period, unit=unit,
+            title=f'Allan deviation, {sensor} (recorded imu, {len(y)} samples)',
+            noise_density=noise.get(f'{sensor}_noise_density'),
+            random_walk=noise.get(f'{sensor}_random_walk'))
+        tau, deviation = allan_deviation(y, period, clusters=[min(10, (len(y) - 1) // 2)])
+        readings[sensor] = {
+            'sample_period': period, 'samples': int(len(y)),
+            'noise_density': float(np.mean(white_noise_density(tau, deviation)))}
+    return figures, readings

@@ -141,6 +141,10 @@ def _odom(cols: Cols, n: int) -> dict[str, np.ndarray]:
     }
 
 
+def _battery(cols: Cols, n: int) -> dict[str, np.ndarray]:
+    return {name: _stack(cols, n, [name])[:, 0] for name in ('voltage', 'current', 'percentage')}
+
+
 def _clock(cols: Cols, n: int) -> dict[str, np.ndarray]:
     return {'clock': cols['clock.sec'] + 1e-9 * cols['clock.nanosec']}
 
@@ -175,6 +179,7 @@ _READ: dict[str, tuple[list[str], Extractor]] = {
     'attitude': (['header.stamp', 'vector'], _vector3),
     'rotor_speeds': (JOINT_PATHS, joint_state_data),
     'odom': (['header.stamp', 'pose.pose', 'twist.twist'], _odom),
+    'battery': (['header.stamp', 'voltage', 'current', 'percentage'], _battery),
     '/clock': (['clock'], _clock),
     'motor_command': (JOINT_PATHS, joint_state_data),
     'attitude_setpoint': (['header.stamp', 'vector'], _vector3),

@@ -26,6 +26,7 @@ from quad_msgs_util.analysis.effort_metrics import (
     saturation_from_voltages,
 )
 from quad_msgs_util.analysis.figures import reference_series, write_figures
+from quad_msgs_util.analysis.jitter_metrics import jitter_metrics
 from quad_msgs_util.analysis.lyapunov_check import lyapunov_check
 from quad_msgs_util.analysis.regulation_metrics import regulation_metrics
 from quad_msgs_util.analysis.step_metrics import detect_steps, initial_step, step_metrics
@@ -34,7 +35,7 @@ from quad_msgs_util.analysis.tracking_metrics import tracking_metrics
 MODES = ('auto', 'step', 'tracking')
 ANGLE_METRICS = {'steady_state_error', 'rms_error', 'max_error', 'mean_error', 'initial',
                  'target', 'amplitude', 'final_value', 'y_init', 'peak_value', 'peak_error',
-                 'final_error'}
+                 'final_error', 'attitude_rms'}
 TABLE_ROWS: list[tuple[str, str, str]] = (
     [('step', a, m) for a in AXES
      for m in ('rise_time', 'overshoot_pct', 'settling_time', 'steady_state_error')]
@@ -45,6 +46,8 @@ TABLE_ROWS: list[tuple[str, str, str]] = (
     + [('effort', a, m) for a in ('thrust', 'tau_x', 'tau_y', 'tau_z')
        for m in ('rms', 'peak', 'total_variation_rate')]
     + [('saturation', '', m) for m in ('time_saturated', 'fraction')]
+    + [('jitter', a, 'attitude_rms') for a in AXES]
+    + [('battery', '', m) for m in ('min_voltage', 'final_percentage')]
     + [('lyapunov', a, m) for a in AXES
        for m in ('fraction_positive_rate', 'max_positive_rate', 'decreased', 'monotonic')]
 )
@@ -173,6 +176,19 @@ def analyze_series(
         end = float(att.t[-1]) if att is not None and len(att) else None
         sat = saturation_from_diagnostics(bag.diagnostics, t_end=end)
         out['saturation'] = asdict(sat) if sat is not None else None
+    if att is not None and len(att):  # noise-driven jitter at steady state (issue #14)
+        for j, axis in enumerate(AXES):
+            axref = _axis_ref(ref, j, t0)
+            held = jitter_metrics(att.t - t0, att['value'][:, j], *(axref or (None, None)),
+                                  wrap=(axis == 'yaw'))
+            if held is not None:
+                out.setdefault('jitter', {})[axis] = asdict(held)
+    battery = bag.get('battery')
+    if battery is not None and len(battery):
+        out['battery'] = {'min_voltage': float(np.nanmin(battery['voltage'])),
+                          'final_voltage': float(battery['voltage'][-1]),
+                          'final_percentage': float(battery['percentage'][-1]),
+                          'peak_current': float(np.nanmax(-battery['current']))}
     lv, lr = bag.get('lyapunov'), bag.get('lyapunov_rate')
     if lv is not None or lr is not None:
         for j, axis in enumerate(AXES):
@@ -292,6 +308,7 @@ def analyze_bags(
     namespace: str | None = None,
     title: str = 'Attitude control report',
     figures: bool = True,
+    imu_noise: Mapping[str, float] | None = None,
 ) -> dict[str, Any]:
     """
     Analyse bags side by side; write figures, report.md and metrics.json into ``outdir``.
@@ -299,6 +316,9 @@ def analyze_bags(
     Each item of ``paths`` is one recording (a bag, or a list of bags of one recording).
     Returns ``{'runs': {label: metrics}, 'figures': {name: path}, 'report': path,
     'metrics': path, 'paper_reference': ...}``. Raises BagReadError for unreadable bags.
+    ``imu_noise`` (the realism IMU's Kalibr densities, given when its noise is on) adds the
+    Allan deviation figures of each recorded imu after ``transient`` (analysis/allan.py) and
+    what they read (``allan`` in each run's metrics).
     """
     if mode not in MODES:
         raise ValueError(f'mode must be one of {MODES}')
@@ -315,6 +335,19 @@ def analyze_bags(
         track_axes = sorted({a for m in runs.values() for a in m['tracking']}, key=AXES.index)
         figs = write_figures(list(zip(names, bags)), out, step_axes=step_axes,
                              tracking_axes=track_axes)
+    if imu_noise is not None and figures:
+        from quad_msgs_util.analysis.allan import imu_allan
+        for name, bag in zip(names, bags):
+            imu = bag.get('imu')
+            if imu is None or not len(imu):
+                continue
+            where = out if len(bags) == 1 else out / name
+            found, readings = imu_allan(imu.t, imu['angular_velocity'],
+                                        imu['linear_acceleration'], where, dict(imu_noise),
+                                        start=transient)
+            figs.update({key if len(bags) == 1 else f'{key}_{name}': path
+                         for key, path in found.items()})
+            runs[name]['allan'] = _clean({**readings, 'configured': dict(imu_noise)})
     results: dict[str, Any] = {
         'runs': runs,
         'figures': {k: str(v) for k, v in figs.items()},

@@ -13,6 +13,8 @@ do not feed braking energy back). The pack delivers ``P / efficiency`` at its te
 load current solves ``I (V_oc - I R) = P / efficiency``:
 ``I = 2 P' / (V_oc + sqrt(V_oc^2 - 4 R P'))``. The voltage a motor can get is the terminal
 voltage of the previous physics step (one step of lag, 1 ms, which keeps the step explicit).
+A load above the pack's maximum power ``V_oc^2 / 4R`` gets that maximum (``I = V_oc / 2R``,
+``overloaded``), not the negative terminal voltage the constant-power solution would give.
 
 Default OCV table: the Li-ion polymer cell fit of Chen and Rincon-Mora, "Accurate electrical
 battery model capable of predicting runtime and I-V performance", IEEE Trans. Energy
@@ -198,6 +200,9 @@ class Battery:
         root = np.sqrt(np.maximum(discriminant, 0.0))
         with np.errstate(divide='ignore', invalid='ignore'):
             current = np.where(p > 0.0, 2.0 * p / (ocv + root), 0.0)
+            # More than the pack can give: it gives its most, at the maximum-power point
+            # I = V_oc / 2R (terminal voltage V_oc / 2), not the negative voltage of 2P/V_oc.
+            current = np.where(self.overloaded, ocv / (2.0 * r), current)
         return current
 
     def step_power(self, power: Any, dt: float) -> np.ndarray:

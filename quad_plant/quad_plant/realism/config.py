@@ -14,6 +14,7 @@ state, ideal supply, healthy motors, still air). Example::
       faults:
         - {kind: propeller, motor: 2, start: 5.0, end: 10.0, thrust_scale: 0.8, drag_scale: 1.0}
       wind: {enabled: true, speed_20ft: 5.0, direction: 0.0, altitude: 2.0}
+      drag: {body: [5.0e-3, 5.0e-3, 1.0e-2], rotor: [1.19e-4, 2.32e-4]}
 
 The dict comes from the project's YAML reader; this module only checks it.
 """
@@ -28,10 +29,10 @@ from quad_plant.realism.checks import integer, known_keys, mapping, RealismConfi
 from quad_plant.realism.faults import faults_from_list, MotorFault
 from quad_plant.realism.imu import ImuConfig
 from quad_plant.realism.orientation import OrientationConfig
-from quad_plant.realism.wind import WindConfig
+from quad_plant.realism.wind import DragParameters, WindConfig
 
 KEY = 'realism'
-SECTIONS = ('seed', 'imu', 'orientation', 'battery', 'faults', 'wind')
+SECTIONS = ('seed', 'imu', 'orientation', 'battery', 'faults', 'wind', 'drag')
 
 
 @dataclass(frozen=True)
@@ -44,6 +45,7 @@ class RealismConfig:
     battery: BatteryConfig = field(default_factory=BatteryConfig)
     faults: tuple[MotorFault, ...] = ()
     wind: WindConfig = field(default_factory=WindConfig)
+    drag: DragParameters = field(default_factory=DragParameters)
 
     def __post_init__(self) -> None:
         """Check the seed (each section checks itself)."""
@@ -54,7 +56,7 @@ class RealismConfig:
         """Whether any model changes the plant (False: the plant is exactly today's)."""
         return (self.imu.noisy or self.imu.delay > 0.0 or self.imu.update_rate is not None
                 or self.orientation.estimator != 'exact' or self.battery.enabled
-                or bool(self.faults) or self.wind.enabled)
+                or bool(self.faults) or self.wind.enabled or not self.drag.neutral)
 
     def check_plant_mode(self, mode: str) -> None:
         """Refuse combinations the models do not hold for (one-line error)."""
@@ -77,4 +79,5 @@ def realism_from_mapping(data: Any, key: str = KEY) -> RealismConfig:
         battery=BatteryConfig.from_mapping(data.get('battery'), f'{key}.battery'),
         faults=faults_from_list(data.get('faults'), f'{key}.faults'),
         wind=WindConfig.from_mapping(data.get('wind'), f'{key}.wind'),
+        drag=DragParameters.from_mapping(data.get('drag'), f'{key}.drag'),
     )

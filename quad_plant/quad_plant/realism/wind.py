@@ -272,7 +272,7 @@ class WindField:
 
 @dataclass(frozen=True)
 class DragParameters:
-    """Drag coefficients (future vehicle-file keys under ``aero_drag``); zero = no drag."""
+    """Drag coefficients (scenario ``realism.drag``, plant ``realism.drag.*``); zero = no drag."""
 
     body: tuple[float, float, float] = (0.0, 0.0, 0.0)     # c_Dx, c_Dy, c_Dz [N/(m/s)^2]
     rotor: tuple[float, float] = (0.0, 0.0)                # k_d, k_z [N/((rad/s)(m/s))]
@@ -281,15 +281,15 @@ class DragParameters:
 
     def __post_init__(self) -> None:
         """Check every field (one-line error naming the key)."""
-        object.__setattr__(self, 'body', vector('aero_drag.body', self.body, 3, 0.0))
-        object.__setattr__(self, 'rotor', vector('aero_drag.rotor', self.rotor, 2, 0.0))
-        finite_number('aero_drag.rotor_height', self.rotor_height, -1.0, 1.0)
+        object.__setattr__(self, 'body', vector('realism.drag.body', self.body, 3, 0.0))
+        object.__setattr__(self, 'rotor', vector('realism.drag.rotor', self.rotor, 2, 0.0))
+        finite_number('realism.drag.rotor_height', self.rotor_height, -1.0, 1.0)
         object.__setattr__(self, 'centre_of_pressure',
-                           vector('aero_drag.centre_of_pressure', self.centre_of_pressure, 3))
+                           vector('realism.drag.centre_of_pressure', self.centre_of_pressure, 3))
 
     @classmethod
-    def from_mapping(cls, data: Any, key: str = 'aero_drag') -> 'DragParameters':
-        """Parse an ``aero_drag`` mapping (missing keys: zero)."""
+    def from_mapping(cls, data: Any, key: str = 'realism.drag') -> 'DragParameters':
+        """Parse a ``realism.drag`` mapping (missing keys: zero)."""
         data = mapping(key, data)
         known_keys(key, data, ('body', 'rotor', 'rotor_height', 'centre_of_pressure'))
         try:
