@@ -146,8 +146,9 @@ class PlantVisualization:
             if message_type is not None:
                 tf_output = TfTopics(node, message_type)
             else:
-                logger.info(f'TF off: {reason}; /tf and /tf_static need a full ROS 2 install '
-                            f'(pose, joint_states and robot_description are published)')
+                logger.info(f'TF off: {reason}; /tf and /tf_static need it (a full ROS 2 '
+                            'install, or tools/build_tf2_msgs.py of the repository); pose, '
+                            'joint_states, markers and robot_description are published')
         elif tf_output is None:
             logger.info('TF off: parameter publish_tf is false')
         self.tf_output = tf_output
