@@ -21,6 +21,9 @@ setup(
         (share, ['package.xml', 'LICENSE', 'CHANGELOG.rst']),
         (share + '/config', glob('config/*.yaml')),
         (share + '/launch', glob('launch/*.launch.py')),
+        # The scenario files live at the repository's top level; installed so that
+        # `run_scenario --paper` works from any directory.
+        (share + '/scenarios', glob('../scenarios/*.yaml')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

@@ -4,7 +4,7 @@
 name: paper_roll_step_fuzzy_from_rest
 description: Roll step 0 -> 20 deg, fuzzy-Lyapunov law, our from-rest rule base
 controller: fuzzy
-fuzzy_file: ../quad_control/config/fuzzy_lyapunov_from_rest.yaml
+fuzzy_file: fuzzy_lyapunov_from_rest  # quad_control/config/fuzzy_lyapunov_from_rest.yaml
 duration: 30.0
 setpoint_deg: [20.0, 0.0, 0.0]
 analysis: {kind: step}

@@ -5,7 +5,7 @@
 name: paper_tracking_fuzzy_from_rest
 description: Roll 20 deg @ 0.5 rad/s, yaw 10 deg @ 0.1 rad/s, fuzzy-Lyapunov, our from-rest rules
 controller: fuzzy
-fuzzy_file: ../quad_control/config/fuzzy_lyapunov_from_rest.yaml
+fuzzy_file: fuzzy_lyapunov_from_rest  # quad_control/config/fuzzy_lyapunov_from_rest.yaml
 duration: 63.0
 trajectory: {preset: paper}
 analysis: {kind: tracking, transient: 2.0}

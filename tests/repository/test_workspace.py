@@ -96,6 +96,29 @@ def test_share_files_installed(ros_env):
                 '%s of %s not installed: a data_files line missing in its setup.py, or run '
                 '`make setup` to rebuild' % (rel, pkg))
         assert 'config' in data_dirs, data_dirs
+    sources = glob.glob(os.path.join(REPO_ROOT, 'scenarios', '*.yaml'))
+    scenarios = sorted(os.path.basename(path) for path in sources)
+    installed = os.path.join(shares['quad_control'], 'scenarios')
+    assert scenarios and all(os.path.isfile(os.path.join(installed, name)) for name in scenarios)
+
+
+def test_paper_scenarios_do_not_depend_on_the_working_directory(ros_env, tmp_path):
+    # `run_scenario --paper` in an empty directory finds and loads the installed scenarios,
+    # with the rule base they name (a name, resolved in the installed config/).
+    script = (
+        'from quad_control.cli.run_scenario import parse_arguments, scenario_paths\n'
+        'from quad_control.simulation.scenario import load_scenario\n'
+        'for path in scenario_paths(parse_arguments(["--all"])):\n'
+        '    print(path, load_scenario(path).fuzzy_file)\n')
+    out = subprocess.run([sys.executable, '-c', script], env=ros_env, cwd=tmp_path,
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    assert len(lines) == len(glob.glob(os.path.join(REPO_ROOT, 'scenarios', '*.yaml')))
+    assert all('/share/quad_control/scenarios/' in line for line in lines), lines
+    from_rest = [line for line in lines if 'from_rest.yaml' in line.split()[0]]
+    assert from_rest and all(line.split()[1].endswith('fuzzy_lyapunov_from_rest.yaml')
+                             and os.path.isfile(line.split()[1]) for line in from_rest)
 
 
 _SUB = """

@@ -30,6 +30,7 @@ import dataclasses
 import glob
 import json
 import os
+from pathlib import Path
 import shutil
 import sys
 import time
@@ -57,6 +58,19 @@ PSEUDO_LAWS = {'fuzzy_from_rest': ('fuzzy', 'fuzzy_lyapunov_from_rest.yaml')}
 COMPARE_NAMES = (*LAWS, *PSEUDO_LAWS)
 
 
+def installed_scenario_dir() -> str:
+    """
+    Where --paper/--all look by default: share/quad_control/scenarios, whatever the cwd.
+
+    Without an install (a plain checkout on PYTHONPATH) the repository's scenarios/ instead.
+    """
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        return os.path.join(get_package_share_directory('quad_control'), 'scenarios')
+    except (ImportError, LookupError, OSError):
+        return str(Path(__file__).resolve().parents[3] / 'scenarios')
+
+
 def parse_arguments(argv: Sequence[str]) -> argparse.Namespace:
     """Command-line options."""
     parser = OneLineErrorParser(prog='run_scenario', description=(
@@ -66,8 +80,9 @@ def parse_arguments(argv: Sequence[str]) -> argparse.Namespace:
     parser.add_argument('--paper', action='store_true',
                         help=f'the paper scenarios: {", ".join(PAPER_SCENARIOS)}')
     parser.add_argument('--all', action='store_true', help='every scenario in --scenario-dir')
-    parser.add_argument('--scenario-dir', default='scenarios',
-                        help='where --paper/--all look (default ./scenarios)')
+    parser.add_argument('--scenario-dir', default=None,
+                        help='where --paper/--all look (default: the installed '
+                             'share/quad_control/scenarios)')
     parser.add_argument('--out', default='out', help='output directory (default out)')
     parser.add_argument('--in-process', action='store_true',
                         help='run plant and controller in this process (no DDS)')
@@ -152,14 +167,15 @@ def scenario_paths(args: argparse.Namespace, positional: bool = True,
     """
     paths = list(args.scenarios) if positional or listed_only else []
     if (args.paper or args.all) and not listed_only:
-        if not os.path.isdir(args.scenario_dir):
-            raise ScenarioError(f'{args.scenario_dir}: no scenario directory (use '
+        scenario_dir = args.scenario_dir or installed_scenario_dir()
+        if not os.path.isdir(scenario_dir):
+            raise ScenarioError(f'{scenario_dir}: no scenario directory (use '
                                 '--scenario-dir)')
         if args.paper:
-            paths += [os.path.join(args.scenario_dir, f'{name}.yaml')
+            paths += [os.path.join(scenario_dir, f'{name}.yaml')
                       for name in PAPER_SCENARIOS]
         if args.all:
-            paths += sorted(glob.glob(os.path.join(args.scenario_dir, '*.yaml')))
+            paths += sorted(glob.glob(os.path.join(scenario_dir, '*.yaml')))
     unique: list[str] = []
     for path in paths:
         if os.path.normpath(path) not in map(os.path.normpath, unique):
@@ -183,7 +199,8 @@ def run_in_process(scenario: Scenario, bag_path: str) -> None:
     """Fly the scenario in this process and write the same topics to a bag."""
     from quad_control.simulation.closed_loop_bag import write_log_bag
     simulation = Simulation(load_vehicle(scenario.vehicle_file), scenario.mode,
-                            scenario.physics_step, scenario.initial_attitude)
+                            scenario.physics_step, scenario.initial_attitude,
+                            realism=scenario.realism, imu_rate=scenario.control_rate)
     if scenario.disturbance is not None:
         from quad_plant.disturbance import DisturbanceSchedule
         simulation.disturbances = DisturbanceSchedule([scenario.disturbance])
@@ -212,13 +229,23 @@ def analyse(scenario: Scenario, bag_path: str, outdir: str,
                            mode=scenario.analysis, transient=scenario.transient,
                            voltage_limits=(motor.voltage_min, motor.voltage_max),
                            title=f'{scenario.name}: {scenario.description}',
-                           figures=figures)
+                           figures=figures, imu_noise=_imu_noise(scenario))
     if scenario.controller == 'fuzzy' and figures:
         from quad_control.fuzzy.surface_figure import write_surface_figure
         systems = load_fuzzy_controller_file(scenario.fuzzy_file or default_fuzzy_file())
         results['figures']['fuzzy_surfaces'] = write_surface_figure(
             systems, os.path.join(outdir, 'fuzzy_surfaces.png'))
     return results
+
+
+def _imu_noise(scenario: Scenario) -> Optional[dict[str, float]]:
+    """Return the realism IMU's Kalibr densities when its noise is on (for the Allan figure)."""
+    imu = scenario.realism.imu
+    if not imu.noisy:
+        return None
+    return {key: getattr(imu, key) for key in ('gyroscope_noise_density', 'gyroscope_random_walk',
+                                               'accelerometer_noise_density',
+                                               'accelerometer_random_walk')}
 
 
 def run_one(scenario: Scenario, out_root: str, in_process: bool,

@@ -256,7 +256,7 @@ def load_fuzzy_controller_file(path: str | os.PathLike[str]) -> dict[str, FuzzyS
     return systems
 
 
-def _share_candidate() -> Optional[Path]:
+def _share_candidate(file_name: str) -> Optional[Path]:
     try:
         from ament_index_python.packages import get_package_share_directory
     except ImportError:
@@ -265,25 +265,32 @@ def _share_candidate() -> Optional[Path]:
         share = get_package_share_directory('quad_control')
     except (LookupError, OSError):  # PackageNotFoundError (a KeyError), no AMENT_PREFIX_PATH
         return None
-    return Path(share) / 'config' / DEFAULT_FILE_NAME
+    return Path(share) / 'config' / file_name
 
 
-def default_fuzzy_file() -> str:
+def default_fuzzy_file(name: str = DEFAULT_FILE_NAME[:-len('.yaml')]) -> str:
     """
-    Path of the paper's system: the source tree's config/ first, else the installed share.
+    Path of a rule base shipped with quad_control by name (default: the paper's system).
 
-    The source-tree copy wins so that edits show up without a rebuild (also under
-    ``colcon build --symlink-install``). Raises FileNotFoundError naming the places tried.
+    The source tree's config/ first, else the installed share: the source-tree copy wins so
+    that edits show up without a rebuild (also under ``colcon build --symlink-install``).
+    Scenario files name rule bases this way (``fuzzy_file: fuzzy_lyapunov_from_rest``), so an
+    installed scenario finds the installed file. Raises FileNotFoundError naming the places
+    tried (ValueError for a name that is not a plain file stem).
     """
-    source_tree = Path(__file__).resolve().parents[2] / 'config' / DEFAULT_FILE_NAME
+    if not _NAME.match(name):
+        raise ValueError(f'{name!r}: a rule-base name is a file stem of quad_control/config '
+                         '(letters, digits, _)')
+    file_name = f'{name}.yaml'
+    source_tree = Path(__file__).resolve().parents[2] / 'config' / file_name
     if source_tree.is_file():
         return str(source_tree)
     tried = [str(source_tree)]
-    share = _share_candidate()
+    share = _share_candidate(file_name)
     if share is not None:
         if share.is_file():
             return str(share)
         tried.append(str(share))
     else:
         tried.append('share/quad_control/config (ament_index_python: package not found)')
-    raise FileNotFoundError(f'{DEFAULT_FILE_NAME} not found; tried: ' + ', '.join(tried))
+    raise FileNotFoundError(f'{file_name} not found; tried: ' + ', '.join(tried))
