@@ -218,6 +218,22 @@ def test_topics_reach_a_subscriber(ros_domain_id):
         assert view.reference_sub is None and view.reference is None
 
 
+def test_options_turn_tf_and_markers_off(ros_domain_id):
+    from quad_plant.plant_visualization import PlantVisualization, VisualizationOptions
+    with nodes(ros_domain_id, '/') as (source, _listener, _executor):
+        vehicle, sim = simulation('free_flight')
+        log = LogCapture()
+        source.get_logger = lambda: log
+        view = PlantVisualization(source, vehicle, 'free_flight', '', VisualizationOptions(
+            publish_tf=False, publish_markers=False))
+        assert view.tf_output is None and view.marker_pub is None
+        assert log.find('TF off: parameter publish_tf is false', 'info')
+        assert view.frames.body == 'base_link' and view.frames.world == 'odom'
+        state = sim.snapshot()
+        view.publish(state.time_ns, state)  # nothing subscribed, nothing to fail
+        assert view.rotor_angles.angles == [0.0] * 4
+
+
 def test_rviz_config_shows_these_topics():
     """The installed RViz config names the topics and the world frame published here."""
     import yaml
