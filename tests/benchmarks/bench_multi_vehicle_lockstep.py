@@ -2,12 +2,12 @@
 Many vehicles in one lockstep: vehicle-steps per second for N = 1, 2, 4 (and 8 unless --quick).
 
 Each case starts N lockstep vehicles (``plant_node`` + ``controller_node``, 500 Hz control,
-physics 1 ms) and one ``lockstep_coordinator``, with the remappings of the README, and a probe
-node here that subscribes to ``/clock`` only (100 Hz of simulated time: it loads the 2 cores
-little). Rate = N x (simulated time between two /clock messages) / control period / (wall time
-between their arrivals), over the middle 80 % of the run (start-up and the end left out).
-The reference row is one vehicle without a coordinator (its plant publishes /clock itself):
-what the extra hop through the coordinator costs.
+physics 1 ms) and one ``lockstep_coordinator``, with the remappings of the README; nothing else
+subscribes. Rate = N x the mean over the plants of (control steps between the plant's first
+and last progress lines, "sim time S s of T s", logged every T/10) / (wall time between their
+log stamps): start-up is left out. The reference row is one vehicle without a coordinator (its
+plant publishes /clock itself, its controller answers it directly): what the extra hop through
+the coordinator costs.
 
 No target: the number is information (the 2 cores are shared by every process of the case).
 
@@ -17,6 +17,7 @@ Usage: python tests/benchmarks/bench_multi_vehicle_lockstep.py [--quick] [--json
 from __future__ import annotations
 
 import os
+import re
 import sys
 import time
 from typing import Any, Optional
@@ -26,6 +27,7 @@ import benchlib
 DOMAIN = int(os.environ.get('QUAD_BENCH_DOMAIN_BASE', '80')) + 8
 CONTROL_PERIOD = 0.002
 START_TIMEOUT = 120.0
+PROGRESS = re.compile(r'^sim time ([0-9.]+) s of ')
 
 
 def vehicle_processes(env: dict[str, str], names: list[str], sim_time: float,
@@ -48,56 +50,48 @@ def vehicle_processes(env: dict[str, str], names: list[str], sim_time: float,
     return processes
 
 
+def progress_rate(process: benchlib.Process) -> tuple[float, float, float]:
+    """
+    Return (steps, wall seconds, steps/s) between a plant's first and last progress lines.
+
+    The plant logs ``sim time S s of T s`` every T/10 of simulated time; its log stamps are
+    wall time. Start-up (before the first line, at T/10) is left out.
+    """
+    marks = [(wall, float(PROGRESS.match(message)[1]))
+             for wall, _, message in benchlib.log_records(process.stderr)
+             if PROGRESS.match(message)]
+    if len(marks) < 3:
+        raise RuntimeError(f'{process.name}: {len(marks)} progress lines')
+    (wall0, sim0), (wall1, sim1) = marks[0], marks[-1]
+    steps = (sim1 - sim0) / CONTROL_PERIOD
+    return steps, wall1 - wall0, steps / (wall1 - wall0)
+
+
 def run_case(count: int, sim_time: float, coordinated: bool = True) -> dict[str, Any]:
     """Run one case; return its rate [vehicle-steps/s] and what it was measured on."""
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.node import Node
-    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-    from rosgraph_msgs.msg import Clock
-
     env = benchlib.ros_env(DOMAIN)
     names = [f'v{i}' for i in range(count)]
-    context = rclpy.context.Context()
-    rclpy.init(context=context, domain_id=DOMAIN)
-    node = Node('bench_probe', context=context)
-    arrivals: list[tuple[float, int]] = []
-    node.create_subscription(
-        Clock, '/clock', lambda m: arrivals.append((time.monotonic(), m.clock.sec * 10**9
-                                                    + m.clock.nanosec)),
-        QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                   history=HistoryPolicy.KEEP_LAST))
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
     processes: list[benchlib.Process] = []
     try:
         if coordinated:
             processes.append(benchlib.Process('coordinator', [
                 benchlib.install_exe('quad_plant', 'lockstep_coordinator'), '--ros-args',
                 '-p', f'vehicles:=[{", ".join(names)}]'], env))
-        plants = vehicle_processes(env, names, sim_time, coordinated)
-        processes += plants
+        processes += vehicle_processes(env, names, sim_time, coordinated)
+        plants = [p for p in processes if p.name.endswith('plant')]
         deadline = time.monotonic() + START_TIMEOUT + 10 * sim_time * count
-        while any(p.running() for p in plants if p.name.endswith('plant')):
-            if time.monotonic() > deadline:
-                raise RuntimeError(f'N={count}: the plants did not finish')
-            executor.spin_once(timeout_sec=0.05)
-        for _ in range(10):
-            executor.spin_once(timeout_sec=0.05)
+        for plant in plants:
+            if plant.wait(max(deadline - time.monotonic(), 1.0)) is None:
+                raise RuntimeError(f'N={count}: {plant.name} did not finish')
+        rates = [progress_rate(plant) for plant in plants]
+        cpu = {p.name: p.cpu_samples[-1][1] for p in processes if p.cpu_samples}
     finally:
         for process in reversed(processes):
             process.stop()
-        executor.shutdown(timeout_sec=1.0)
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
-    if len(arrivals) < 10:
-        raise RuntimeError(f'N={count}: only {len(arrivals)} /clock messages')
-    cut = len(arrivals) // 10
-    (wall0, sim0), (wall1, sim1) = arrivals[cut], arrivals[-cut - 1]
-    steps = (sim1 - sim0) * 1e-9 / CONTROL_PERIOD
-    return {'vehicles': count, 'coordinated': coordinated, 'rate': count * steps /
-            (wall1 - wall0), 'steps_measured': steps, 'wall_s': wall1 - wall0,
-            'load': os.getloadavg()[0]}
+    return {'vehicles': count, 'coordinated': coordinated,
+            'rate': count * sum(r[2] for r in rates) / len(rates),
+            'per_vehicle': [r[2] for r in rates], 'wall_s': max(r[1] for r in rates),
+            'cpu_s': cpu, 'load': os.getloadavg()[0]}
 
 
 def collect(quick: bool = False) -> dict[str, Any]:
@@ -126,7 +120,8 @@ def collect(quick: bool = False) -> dict[str, Any]:
         rows.append(benchlib.row(key, metric, 'vehicle-steps/s', case['rate'], alone,
                                  'one vehicle alone', lower_is_better=False,
                                  note=f'{case["rate"] / count:.0f} steps/s per vehicle, '
-                                      f'load {case["load"]:.1f}'))
+                                      f'coordinator CPU {case["cpu_s"].get("coordinator", 0):.1f}'
+                                      f' s, load {case["load"]:.1f}'))
     return {'rows': rows, 'details': details}
 
 
