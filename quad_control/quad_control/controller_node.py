@@ -71,7 +71,7 @@ from quad_control.laws.parameters import validated
 from quad_control.reference import ghost_triad, ReferenceGenerator
 from quad_msgs_util.attitude_math import quaternion_from_euler
 from quad_msgs_util.interface import (ATTITUDE_REFERENCE_MARKER, ATTITUDE_SETPOINT_QUATERNION,
-                                      RATE_SETPOINT, THRUST_SETPOINT)
+                                      frame_prefix, RATE_SETPOINT, THRUST_SETPOINT)
 from quad_msgs_util.parameter_table import resolving_file
 from quad_msgs_util.ros import qos_profiles as topics
 from quad_msgs_util.ros.cdr_codec import decode_imu, JointStateEncoder
@@ -130,6 +130,11 @@ class ControllerNode(Node):
         except (FuzzySystemError, OSError) as error:
             raise ValueError(f'parameter fuzzy_file: {cap(str(error))}') from None
         self.frame_id = get('frame_id').value
+        try:
+            self.marker_frame = frame_prefix(get('frame_prefix').value,
+                                             self.get_namespace()) + self.frame_id
+        except ValueError as error:
+            raise ValueError(cap(str(error))) from None
         self.hardware_id = cap(self.vehicle.name, 64)
         self.guard = InputGuard(GuardSettings(
             **{name: get(name).value for name in GUARD_PARAMETERS},
@@ -472,10 +477,11 @@ class ControllerNode(Node):
         """
         Publish the reference as a ghost axes triad, while subscribed, 10 Hz at most.
 
-        Three translucent arrows (x red, y green, z blue) in the body frame ``frame_id`` at
-        its origin, turned by the reference relative to the body (conj(q) q_ref): drawn
-        through TF they stand at the vehicle with the reference's world attitude. The
-        controller knows no position, so the body frame is the one that puts them there.
+        Three translucent arrows (x red, y green, z blue) in the body frame
+        ``<frame_prefix><frame_id>`` (the plant's TF name of the body) at its origin, turned
+        by the reference relative to the body (conj(q) q_ref): drawn through TF they stand at
+        the vehicle with the reference's world attitude. The controller knows no position, so
+        the body frame is the one that puts them there.
         """
         if not self.marker_pub.get_subscription_count():
             return
@@ -492,7 +498,7 @@ class ControllerNode(Node):
                                                        MARKER_COLOURS)):
             marker = Marker()
             marker.header.stamp = stamp
-            marker.header.frame_id = self.frame_id
+            marker.header.frame_id = self.marker_frame
             marker.ns = 'attitude_reference'
             marker.id = index
             marker.type = Marker.ARROW

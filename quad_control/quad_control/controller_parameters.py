@@ -16,6 +16,7 @@ from __future__ import annotations
 from quad_control.attitude_controller import LAWS
 from quad_control.input_guard import GuardSettings
 from quad_control.laws.lyapunov import DEFAULT_GAINS
+from quad_msgs_util.interface import AUTO_PREFIX
 from quad_msgs_util.parameter_table import (by_name, check_value,  # noqa: F401 - re-exported
                                             ParameterSpec)
 
@@ -58,6 +59,11 @@ CONTROLLER_PARAMETERS = (
     ParameterSpec('max_rate_setpoint', _GUARD.max_rate_setpoint, 'a rate_setpoint with an axis '
                   'beyond this is rejected (limit) [rad/s]', minimum=0.01, maximum=100.0),
     ParameterSpec('frame_id', 'base_link', 'body frame of published effort', read_only=True),
+    ParameterSpec('frame_prefix', AUTO_PREFIX, 'TF prefix of the body frame of the reference '
+                  'marker (<prefix><frame_id>), the rule of the plant: auto = the node namespace '
+                  '+ / (none in the root namespace), empty = none, else this text (+ / if it has '
+                  'none)',
+                  read_only=True),
 )
 SPECS = by_name(CONTROLLER_PARAMETERS)
 #: The parameters the input guard applies (GuardSettings fields of the same names).

@@ -273,3 +273,20 @@ def test_the_ghost_arrows_point_along_the_reference_axes_seen_from_the_body() ->
     level = ghost_triad((0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
     assert [rotate(q, (1.0, 0.0, 0.0)) for q in level] == \
         [pytest.approx(a, abs=1e-15) for a in ((1, 0, 0), (0, 1, 0), (0, 0, 1))]
+
+
+@pytest.mark.parametrize('value, namespace', [
+    ('auto', '/'), ('auto', '/v0'), ('auto', '/fleet/v1/'), ('', '/v0'), ('quad3', '/'),
+    ('a/b/', '/x'), ('/bad', '/'), ('sp ace', '/'), ('a//b', '/'),
+])
+def test_the_marker_frame_prefix_is_the_plants(value: str, namespace: str) -> None:
+    from quad_msgs_util.interface import frame_prefix
+    from quad_plant.vehicle_frames import frame_prefix as plant_prefix
+    try:
+        expected = plant_prefix(value, namespace)
+    except ValueError as error:
+        with pytest.raises(ValueError, match='parameter frame_prefix'):
+            frame_prefix(value, namespace)
+        assert str(error).startswith('parameter frame_prefix')
+        return
+    assert frame_prefix(value, namespace) == expected

@@ -19,10 +19,39 @@ both ``ros2 topic pub`` (reliable) and sensor-data publishers reach them.
 from __future__ import annotations
 
 from dataclasses import dataclass
+import re
 from typing import Optional
 
 #: Joint names of attitude trajectories, and the order of every per-axis triple.
 AXIS_NAMES = ('roll', 'pitch', 'yaw')
+#: ``frame_prefix`` value that takes the TF frame prefix from the node's namespace.
+AUTO_PREFIX = 'auto'
+_PREFIX_PATTERN = re.compile(r'[A-Za-z0-9_]+(/[A-Za-z0-9_]+)*/?')
+
+
+def frame_prefix(value: str, namespace: str) -> str:
+    """
+    Return the TF frame prefix a ``frame_prefix`` parameter value gives in ``namespace``.
+
+    ``auto``: the namespace without its leading ``/``, plus ``/`` (``/v0`` -> ``v0/``, ``/`` ->
+    ``''``); ``''``: no prefix; anything else is used with a ``/`` appended if it has none.
+    Raises a one-line ValueError on a prefix tf2 would not take as part of a frame id. The
+    rule of the plant's frames (quad_plant.vehicle_frames.frame_prefix, checked equal by
+    quad_control/test/test_setpoint_interfaces.py), here so that the controller names the
+    same frames without importing the plant.
+    """
+    if value == AUTO_PREFIX:
+        stripped = namespace.strip('/')
+        return f'{stripped}/' if stripped else ''
+    if value == '':
+        return ''
+    if not _PREFIX_PATTERN.fullmatch(value):
+        shown = value if len(value) <= 40 else value[:37] + '...'
+        raise ValueError(f'parameter frame_prefix = {shown!r}: must be auto, empty, or names of '
+                         'letters, digits and _ joined by / (no leading /)')
+    return value if value.endswith('/') else value + '/'
+
+
 #: Joint names of motor commands and rotor speeds, in the mixer's rotor order.
 ROTOR_NAMES = ('rotor_1', 'rotor_2', 'rotor_3', 'rotor_4')
 

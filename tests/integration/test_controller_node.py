@@ -853,7 +853,10 @@ def test_rate_setpoint_under_pid_and_refused_once_under_lyapunov(ros_domain_id: 
 @pytest.mark.integration
 def test_reference_marker_is_the_reference_at_the_vehicle(ros_domain_id: int) -> None:
     from quad_control.reference import multiply
-    with controller(ros_domain_id) as node:
+    with pytest.raises(ValueError, match=r"^parameter frame_prefix = '/v0': must be auto"):
+        with controller(ros_domain_id, frame_prefix='/v0'):
+            pass
+    with controller(ros_domain_id, frame_prefix='quad7') as node:
         now = time.time_ns()
         node._on_setpoint(setpoint_message(0.3))
         node._on_imu_raw(imu_bytes(now, 0.1))
@@ -861,7 +864,7 @@ def test_reference_marker_is_the_reference_at_the_vehicle(ros_domain_id: int) ->
         arrays = on(node, 'attitude_reference_marker')
         assert len(arrays) == 1 and len(arrays[0].markers) == 3
         x_arrow = arrays[0].markers[0]
-        assert x_arrow.header.frame_id == 'base_link' and x_arrow.type == x_arrow.ARROW
+        assert x_arrow.header.frame_id == 'quad7/base_link' and x_arrow.type == x_arrow.ARROW
         q = x_arrow.pose.orientation
         body = (math.sin(0.05), 0.0, 0.0, math.cos(0.05))
         world = multiply(body, (q.x, q.y, q.z, q.w))  # the arrow's attitude in the world
