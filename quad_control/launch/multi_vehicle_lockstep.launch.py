@@ -12,7 +12,8 @@ subscribers (``min_subscribers: 2``), and a ``controller_node`` (use_sim_time) w
 publishes the one ``/clock``. tests/integration/test_multi_vehicle_lockstep.py starts the same
 processes with the same remappings directly (tests cannot use launch).
 
-``max_sim_time:=5.0`` stops every plant at 5 s of simulated time (0: run on). When the
+``max_sim_time:=5.0`` stops every plant at 5 s of simulated time (0: run on; the coordinator
+is told too, so that it reports no stall once they have stopped). When the
 coordinator exits, the launch shuts everything down; a vehicle's plant or controller that
 exits leaves the lockstep and the others go on. Parameters: the package files (plant.yaml,
 controller.yaml) or ``params_file:=`` instead of them, then this launch's own, then what an
@@ -56,7 +57,8 @@ def _nodes(context: LaunchContext) -> list:
     max_sim_time = float(value(LaunchConfiguration('max_sim_time')))
     nodes = [Node(package='quad_plant', executable='lockstep_coordinator',
                   name='lockstep_coordinator', on_exit=Shutdown(),
-                  parameters=[{'vehicles': names}, *includer])]
+                  parameters=[{'vehicles': names, 'max_sim_time': max_sim_time},
+                              *includer])]
     for name in names:
         nodes.append(Node(
             package='quad_plant', executable='plant_node', name='plant', namespace=name,

@@ -26,6 +26,8 @@ the plants and what simulated time every vehicle has reached:
 * stall: once answers have come, no release for longer than ``stall_timeout`` (wall time) is
   WARN, naming the vehicles that have not answered, until the next release; like the single
   plant's lockstep stall;
+* the end: once the common time reaches ``end_ns`` (the plants' ``max_sim_time``, when given)
+  the run is *finished*: no stall is reported while the stopped plants no longer step;
 * a vehicle *leaves* (its plant or its controller is gone: the node watches the graph), and the
   others go on without it; it may *join* again later and starts afresh (its own stamps, e.g.
   a restarted plant's from 0; the clock holds until it is no longer the one behind).
@@ -139,11 +141,17 @@ class LockstepBarrier:
     """The lockstep barrier of N vehicles (see the module doc)."""
 
     def __init__(self, vehicles: Sequence[str], stall_timeout: float, now: float,
-                 clock_period_ns: int = 0) -> None:
-        """``clock_period_ns``: publish /clock at most once per this much simulated time."""
+                 clock_period_ns: int = 0, end_ns: int = 0) -> None:
+        """
+        Start with every vehicle taking part and none answered.
+
+        ``clock_period_ns``: publish /clock at most once per this much simulated time;
+        ``end_ns``: the simulated time the plants stop at (0: they run on).
+        """
         self.vehicles = {name: _Vehicle(name) for name in vehicle_names(vehicles)}
         self.stall_timeout = stall_timeout
         self.clock_period_ns = clock_period_ns
+        self.end_ns = end_ns
         self.clock_ns: Optional[int] = None  # the common simulated time reached
         self.published_clock_ns: Optional[int] = None
         self.started = False
@@ -252,13 +260,19 @@ class LockstepBarrier:
         self._events.append(Event('info', f'lockstep: vehicle {vehicle} joined again'))
 
     # -- watchdog -------------------------------------------------------------------------
+    @property
+    def finished(self) -> bool:
+        """Tell whether the common time has reached ``end_ns`` (the plants have stopped)."""
+        return bool(self.end_ns) and self.clock_ns is not None and self.clock_ns >= self.end_ns
+
     def awaited(self) -> list[str]:
         """Return the active vehicles whose answer the next release waits for."""
         return [v.name for v in self.vehicles.values() if v.active and v.pending is None]
 
     def watchdog(self, now: float) -> None:
         """Update the stall warning: no release for longer than ``stall_timeout``."""
-        if not self.started or self.stalled or not any(v.active for v in self.vehicles.values()):
+        if not self.started or self.stalled or self.finished \
+                or not any(v.active for v in self.vehicles.values()):
             return
         silent = now - self.last_progress
         if silent <= self.stall_timeout:
@@ -280,6 +294,8 @@ class LockstepBarrier:
         clock = f'{self.clock_ns * 1e-9:.6f}' if self.clock_ns is not None else 'none'
         if self.stalled:
             level, message = 1, f'lockstep stalled: no answer from {named(self.awaited())}'
+        elif self.finished:
+            level, message = 0, 'finished (max_sim_time reached)'
         elif not active:
             level, message = 0, 'every vehicle has left'
         elif not self.started:

@@ -97,7 +97,8 @@ class LockstepCoordinator(Node):
         self.names = vehicle_names(get('vehicles').value)
         pending = get('pending_topic').value
         self.barrier = LockstepBarrier(self.names, get('stall_timeout').value, time.monotonic(),
-                                       round(NS / get('clock_rate').value))
+                                       round(NS / get('clock_rate').value),
+                                       round(get('max_sim_time').value * NS))
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 

@@ -27,6 +27,9 @@ COORDINATOR_PARAMETERS = (
     ParameterSpec('clock_rate', 100.0, '/clock publish rate in simulated time [Hz] (every '
                   'common step at most); each /clock message wakes every use_sim_time node',
                   True, 1.0, 10000.0),
+    ParameterSpec('max_sim_time', 0.0, 'the simulated time the plants stop at (their '
+                  'max_sim_time) [s]: from there on no stall is reported; 0 = they run on',
+                  True, 0.0, 1e6),
     ParameterSpec('stall_timeout', 0.5, 'report the lockstep stalled (WARN, naming the '
                   'vehicles that have not answered) after this wall time without a step [s]',
                   False, 0.01, 60.0),

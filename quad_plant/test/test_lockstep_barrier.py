@@ -217,6 +217,19 @@ def test_a_vehicle_that_joins_again_starts_afresh_and_the_clock_holds() -> None:
     assert release.clock_ns == 3 * PERIOD
 
 
+def test_no_stall_once_the_plants_have_stopped_at_max_sim_time() -> None:
+    b = LockstepBarrier(('v0', 'v1'), 0.5, 100.0, end_ns=2 * PERIOD)
+    answer_all(b, PERIOD, order=('v0', 'v1'))
+    b.watchdog(101.0)
+    assert b.stalled  # before the end: a stall
+    b.take_events()
+    answer_all(b, 2 * PERIOD, 102.0, order=('v0', 'v1'))  # the final states, answered
+    assert 'answered again' in b.take_events()[0].text
+    b.watchdog(200.0)
+    assert not b.stalled and not b.take_events()
+    assert b.status()[:2] == (0, 'finished (max_sim_time reached)')
+
+
 def test_every_vehicle_gone() -> None:
     b = barrier(('v0', 'v1'))
     answer_all(b, 0, order=('v0', 'v1'))

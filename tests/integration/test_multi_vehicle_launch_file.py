@@ -98,7 +98,7 @@ def test_four_vehicles_and_one_coordinator_wired_as_the_coordinator_needs(launch
         'quad_plant', 'lockstep_coordinator')
     assert 'on_exit' in coordinator.kwargs
     names = ['v0', 'v1', 'v2', 'v3']
-    assert _own(coordinator, context) == {'vehicles': names}
+    assert _own(coordinator, context) == {'vehicles': names, 'max_sim_time': 5.0}
     assert SPECS['pending_topic'].default == PENDING_TOPIC
     plants = [n for n in vehicles if n.kwargs['executable'] == 'plant_node']
     controllers = [n for n in vehicles if n.kwargs['executable'] == 'controller_node']
