@@ -81,6 +81,9 @@ def test_four_vehicles_share_one_monotonic_clock_and_fly_as_alone(
     coordinator = launcher.start('coordinator', [
         install_exe('quad_plant', 'lockstep_coordinator'), '--ros-args',
         '-p', f'vehicles:=[{", ".join(VEHICLES)}]'])
+    # The first /clock (t = 0) goes out at the first common step: listen before any plant.
+    probe.spin_until(lambda: probe.node.count_publishers('/clock') > 0, START_TIMEOUT,
+                     "the coordinator's /clock publisher", launcher.describe)
     for name in VEHICLES:
         launcher.start(f'{name} controller', [
             install_exe('quad_control', 'controller_node'), '--ros-args', '-r', f'__ns:=/{name}',
