@@ -73,6 +73,16 @@ else
   log "python packages up to date (${SETS[*]})"
 fi
 
+# --- 3b. tf2_msgs (not a wheel on PyPI): built from the venv's own rosidl generators ---------
+# /tf and /tf_static need tf2_msgs/msg/TFMessage; tools/build_tf2_msgs.py generates it from
+# its one-line definition with the generators and headers the message wheels brought, compiled
+# with the system gcc (about 3-20 s, skipped when up to date). Without it (no compiler) the
+# plant runs with TF off and says so in one line; nothing else depends on it.
+if ! "$VENV/bin/python" tools/build_tf2_msgs.py >"$VENV/.bootstrap-tf2_msgs.log" 2>&1; then
+  echo "bootstrap: warning: tf2_msgs could not be built (see $VENV/.bootstrap-tf2_msgs.log):" \
+       "the plant will run with /tf off" >&2
+fi
+
 # --- 4. colcon build (skipped when the packages' layout did not change) --------------------
 # With --symlink-install the Python package directories and config/launch files are symlinked
 # into build/ and install/, so edits to existing files are live without a rebuild. A rebuild is
