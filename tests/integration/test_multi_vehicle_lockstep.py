@@ -6,18 +6,21 @@ started as processes from the install space, exactly as the README and
 quad_control/launch/multi_vehicle_lockstep.launch.py start them: the plant's ``/clock`` remapped
 to ``plant_clock``, the controller's ``motor_command`` to ``pending_motor_command``, and one
 ``lockstep_coordinator`` between them. Each vehicle starts from its own attitude. A probe
-records ``/clock`` and every vehicle's ``imu`` (reliable, deep history). Shown:
+records ``/clock`` and every vehicle's ``imu`` (reliable, deep history). /v3 stops (its plant
+exits) at 0.5 s, the others at 1 s. Shown:
 
 - only the coordinator publishes ``/clock``, and it is monotonic for the whole run: exactly the
   common times 0, 10 ms, ..., 990 ms (clock_rate 100 Hz of simulated time), each once;
+- /v3 leaves the lockstep when its plant exits, and the other three go on to 1 s;
 - each vehicle's trajectory is its single-vehicle lockstep run: every imu state at the same
-  stamps (0, 2 ms, ..., 998 ms, none missing or repeated) and bit-identical to the in-process
-  closed loop (quad_control.simulation.closed_loop) from the same initial attitude, which
+  stamps (0, 2 ms, ... up to its end, none missing or repeated) and bit-identical to the
+  in-process closed loop (quad_control.simulation.closed_loop) from the same attitude, which
   tests/integration/test_lockstep_equivalence.py shows is bit-identical to a single-vehicle
   lockstep run over DDS;
-- the coordinator stepped 500 times and forwarded 2000 commands, no answer lost or repeated.
+- the coordinator stepped 500 times and forwarded 250 x 4 + 250 x 3 commands, no answer lost
+  or repeated.
 
-About 20-30 s on a loaded 2-core machine (nine processes start; 1 s of simulated time each).
+About 10-15 s on a loaded 2-core machine (nine processes start; 1 s of simulated time).
 """
 
 from __future__ import annotations
@@ -38,11 +41,13 @@ NS = 1_000_000_000
 MAX_SIM_TIME = 1.0
 CONTROL_PERIOD = 0.002
 PHYSICS_STEP = 0.001
-SAMPLES = round(MAX_SIM_TIME / CONTROL_PERIOD)  # states at 0, 2 ms, ..., 998 ms
+SAMPLES = round(MAX_SIM_TIME / CONTROL_PERIOD)  # common steps at 0, 2 ms, ..., 998 ms
 CLOCK_PERIOD_NS = 10_000_000  # the coordinator's clock_rate 100 Hz (its default)
 #: One initial attitude (roll, pitch, yaw) [rad] per vehicle.
 ATTITUDES = ((0.3, 0.0, 0.0), (0.0, -0.25, 0.0), (0.1, 0.1, 0.5), (-0.2, 0.15, -0.4))
 VEHICLES = tuple(f'v{i}' for i in range(len(ATTITUDES)))
+#: Each vehicle's max_sim_time [s]: /v3 leaves half way.
+DURATIONS = (MAX_SIM_TIME, MAX_SIM_TIME, MAX_SIM_TIME, MAX_SIM_TIME / 2)
 START_TIMEOUT = 90.0  # s: nine processes start on two shared cores
 RUN_TIMEOUT = 120.0  # s for 4 x 500 steps (about 3 s here)
 
@@ -54,7 +59,8 @@ def imu_sample(message: Any) -> tuple[int, tuple[float, ...]]:
     return stamp.sec * NS + stamp.nanosec, (o.x, o.y, o.z, o.w, w.x, w.y, w.z)
 
 
-def in_process(attitude: tuple[float, float, float]) -> list[tuple[int, tuple[float, ...]]]:
+def in_process(attitude: tuple[float, float, float], duration: float
+               ) -> list[tuple[int, tuple[float, ...]]]:
     """Run the vehicle alone, in one process; return samples like :func:`imu_sample`."""
     from quad_control.attitude_controller import AttitudeController
     from quad_control.reference import ReferenceGenerator
@@ -65,11 +71,11 @@ def in_process(attitude: tuple[float, float, float]) -> list[tuple[int, tuple[fl
     vehicle = load_vehicle(default_vehicle_file())
     simulation = Simulation(vehicle, 'attitude', PHYSICS_STEP, initial_attitude=attitude)
     log = run_closed_loop(simulation, AttitudeController(vehicle), ReferenceGenerator(),
-                          MAX_SIM_TIME, CONTROL_PERIOD)
+                          duration, CONTROL_PERIOD)
     return [(s.time_ns, tuple(s.orientation) + tuple(s.angular_velocity)) for s in log.plant]
 
 
-def test_four_vehicles_share_one_monotonic_clock_and_fly_as_alone(
+def test_four_vehicles_share_one_monotonic_clock_fly_as_alone_and_one_leaves(
         launcher: Launcher, probe: Probe, install_exe: Any) -> None:
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import Imu
@@ -89,11 +95,11 @@ def test_four_vehicles_share_one_monotonic_clock_and_fly_as_alone(
             install_exe('quad_control', 'controller_node'), '--ros-args', '-r', f'__ns:=/{name}',
             '-r', 'motor_command:=pending_motor_command', '-p', 'use_sim_time:=true'])
     plants = []
-    for name, attitude in zip(VEHICLES, ATTITUDES):
+    for name, attitude, duration in zip(VEHICLES, ATTITUDES, DURATIONS):
         plants.append(launcher.start(f'{name} plant', [
             install_exe('quad_plant', 'plant_node'), '--ros-args', '-r', f'__ns:=/{name}',
             '-r', '/clock:=plant_clock', '-p', 'time_mode:=lockstep',
-            '-p', f'max_sim_time:={MAX_SIM_TIME}', '-p', 'exit_when_done:=true',
+            '-p', f'max_sim_time:={duration}', '-p', 'exit_when_done:=true',
             '-p', f'physics_step:={PHYSICS_STEP}', '-p', f'publish_rate:={1 / CONTROL_PERIOD}',
             # The controller, the coordinator's start gate and this probe: no state is sent
             # before the probe listens. A long lockstep_timeout keeps re-published states out
@@ -104,11 +110,13 @@ def test_four_vehicles_share_one_monotonic_clock_and_fly_as_alone(
                               hint=launcher.describe())
     probe.spin_until(lambda: not any(p.running() for p in plants), RUN_TIMEOUT,
                      'the lockstep plants to finish', launcher.describe)
-    for plant in plants:
+    counts = {name: round(duration / CONTROL_PERIOD)
+              for name, duration in zip(VEHICLES, DURATIONS)}
+    for plant, duration in zip(plants, DURATIONS):
         assert plant.wait(10.0) == 0, plant.describe()
-        assert f'reached max_sim_time {MAX_SIM_TIME:g} s' in plant.stderr, plant.describe()
-    probe.spin_until(lambda: all(len(s) >= SAMPLES for s in samples.values()), 10.0,
-                     f'{SAMPLES} imu samples per vehicle',
+        assert f'reached max_sim_time {duration:g} s' in plant.stderr, plant.describe()
+    probe.spin_until(lambda: all(len(samples[n]) >= counts[n] for n in VEHICLES), 10.0,
+                     'every imu sample',
                      lambda: f'{[len(s) for s in samples.values()]}\n{launcher.describe()}')
     probe.spin_for(0.2)
     publishers = {(i.node_namespace, i.node_name)
@@ -122,17 +130,19 @@ def test_four_vehicles_share_one_monotonic_clock_and_fly_as_alone(
     assert publishers == {('/', 'lockstep_coordinator')}, publishers
     assert all(a < b for a, b in zip(clocks, clocks[1:])), 'simulated time went back'
     assert clocks == list(range(0, SAMPLES * 2_000_000, CLOCK_PERIOD_NS)), clocks[:20]
-    # Every step once: 500 common steps, 4 commands each.
-    assert f'{SAMPLES} steps, {SAMPLES * len(VEHICLES)} commands forwarded' in \
+    # Every step once: 500 common steps, one command per vehicle still there.
+    assert 'vehicle v3 left (its plant gone); 3 go on: v0, v1, v2' in coordinator.stderr, \
+        coordinator.describe()
+    assert f'{SAMPLES} steps, {sum(counts.values())} commands forwarded' in \
         coordinator.stderr, coordinator.describe()
-    expected_stamps = [round(k * CONTROL_PERIOD * NS) for k in range(SAMPLES)]
-    for name, attitude in zip(VEHICLES, ATTITUDES):
+    for name, attitude, duration in zip(VEHICLES, ATTITUDES, DURATIONS):
+        expected_stamps = [round(k * CONTROL_PERIOD * NS) for k in range(counts[name])]
         dds = samples[name]
         stamps = [t for t, _ in dds]
         repeated = sorted(t for t, n in Counter(stamps).items() if n > 1)
         assert not repeated, f'{name}: repeated stamps {repeated[:10]}'
         assert stamps == expected_stamps, f'{name}: stamps missing, extra or out of order'
-        local = in_process(attitude)
+        local = in_process(attitude, duration)
         assert [t for t, _ in local] == expected_stamps
         different = [t for (t, a), (_, b) in zip(dds, local) if a != b]
         assert not different, (f'{name}: {len(different)} states differ from the single '
