@@ -35,6 +35,7 @@ setup(
     entry_points={
         'console_scripts': [
             'controller_node = quad_control.controller_node:main',
+            'example_position_controller = quad_control.examples.position_controller_node:main',
             'attitude_sim = quad_control.simulation.attitude_sim:main',
             'setpoint = quad_control.cli.setpoint:main',
             'trajectory = quad_control.cli.trajectory:main',
