@@ -42,6 +42,7 @@ setup(
             'run_scenario = quad_control.cli.run_scenario:main',
             'certify = quad_control.cli.certify:main',
             'fuzzy_convert = quad_control.cli.fuzzy_convert:main',
+            'replay = quad_control.cli.replay:main',
         ],
     },
 )
