@@ -24,7 +24,7 @@ def write_log_bag(log: ClosedLoopLog, path: str, frame_id: str = 'base_link') ->
     """Write ``log`` to a new MCAP bag at ``path`` (stamps = simulated time); return counts."""
     writer = BagWriter(path)
     # imu and the two JointStates are the bytes the nodes send (the same encoders).
-    imu = ImuEncoder(frame_id)
+    imu = ImuEncoder(frame_id, log.imu_variances)  # the realism IMU's (zeros when off)
     rotors = JointStateEncoder(topics.ROTOR_NAMES)
     try:
         for topic in WRITTEN:
