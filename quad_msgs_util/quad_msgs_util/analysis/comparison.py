@@ -94,6 +94,10 @@ def comparison_rows(runs: Mapping[str, Mapping[str, Any]],
             {law: _deg(_get(m, 'tracking', axis, 'rms_error')) for law, m in runs.items()})
         add(f'tracking.{axis}.max_error', f'{axis} max error', 'deg',
             {law: _deg(_get(m, 'tracking', axis, 'max_error')) for law, m in runs.items()})
+    for axis in [a for a in AXES if a in axes_in('step') or a in axes_in('tracking')]:
+        for metric, label, unit in (('ise', 'ISE', 'rad^2 s'), ('itae', 'ITAE', 'rad s^2')):
+            add(f'errors.{axis}.{metric}', f'{axis} {label}', unit,
+                {law: _get(m, 'errors', axis, metric) for law, m in runs.items()})
     for metric, label, unit in (('rms', 'RMS', 'N m'), ('peak', 'peak', 'N m'),
                                 ('total_variation_rate', 'chattering (total variation/s)',
                                  'N m/s')):
@@ -178,12 +182,13 @@ def comparison_markdown(table: Mapping[str, Any]) -> str:
 DEFINITIONS = (
     'Definitions: rise time 10-90 %, settling into a 2 % band of the step, overshoot beyond '
     "the final value (as MATLAB stepinfo); tracking errors r - y after the scenario's "
-    'transient; chattering = torque total variation per second, sum |tau[k+1] - tau[k]| / '
-    'duration per axis over every recorded control update (a torque flipping between +A and '
-    '-A at every update of a loop at F Hz scores 2 A F); saturation = time with a motor '
-    "command at its voltage limit; dV/dt > 0 = share of the controller's published dV/dt "
-    "samples above 1e-9 (each law's own V, so not comparable across laws in scale, only in "
-    'sign).')
+    "transient; ISE = integral of e^2 dt, ITAE = integral of t |e| dt from the run's start "
+    '(error_integrals); chattering = torque total variation per second, '
+    'sum |tau[k+1] - tau[k]| / duration per axis over every recorded control update (a '
+    'torque flipping between +A and -A at every update of a loop at F Hz scores 2 A F); '
+    'saturation = time with a motor command at its voltage limit; dV/dt > 0 = share of '
+    "the controller's published dV/dt samples above 1e-9 (each law's own V, so not "
+    'comparable across laws in scale, only in sign).')
 
 
 def comparison_table(runs: Mapping[str, Mapping[str, Any]], layouts: Mapping[str, str],

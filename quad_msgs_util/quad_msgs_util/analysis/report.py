@@ -25,6 +25,7 @@ from quad_msgs_util.analysis.effort_metrics import (
     saturation_from_diagnostics,
     saturation_from_voltages,
 )
+from quad_msgs_util.analysis.error_integrals import error_integrals
 from quad_msgs_util.analysis.figures import reference_series, write_figures
 from quad_msgs_util.analysis.jitter_metrics import jitter_metrics
 from quad_msgs_util.analysis.lyapunov_check import lyapunov_check
@@ -43,6 +44,7 @@ TABLE_ROWS: list[tuple[str, str, str]] = (
        for m in ('peak_error', 'peak_time', 'recovery_time', 'final_error')]
     + [('tracking', a, m) for a in AXES
        for m in ('rms_error', 'max_error', 'lag_xcorr', 'lag_phase')]
+    + [('errors', a, m) for a in AXES for m in ('ise', 'iae', 'itae')]
     + [('effort', a, m) for a in ('thrust', 'tau_x', 'tau_y', 'tau_z')
        for m in ('rms', 'peak', 'total_variation_rate')]
     + [('saturation', '', m) for m in ('time_saturated', 'fraction')]
@@ -53,7 +55,8 @@ TABLE_ROWS: list[tuple[str, str, str]] = (
 )
 UNITS = {'recovery_time': 's', 'rise_time': 's', 'settling_time': 's', 'peak_time': 's',
          'lag_xcorr': 's', 'lag_phase': 's', 'time_saturated': 's', 'overshoot_pct': '%',
-         'fraction': '1', 'fraction_positive_rate': '1'}
+         'fraction': '1', 'fraction_positive_rate': '1', 'ise': 'rad^2 s', 'iae': 'rad s',
+         'itae': 'rad s^2'}
 
 
 def _clean(obj: Any) -> Any:
@@ -128,7 +131,7 @@ def analyze_series(
         'reference_topic': ref.topic if ref is not None else None,
         'duration': float(att.t[-1] - att.t[0]) if att is not None and len(att) else None,
         'step': {}, 'tracking': {}, 'regulation': {}, 'effort': {}, 'saturation': None,
-        'lyapunov': {},
+        'lyapunov': {}, 'errors': {},
         'axis_mode': {},
     }
     step_times: dict[str, list[float]] = {a: [] for a in AXES}
@@ -140,6 +143,9 @@ def analyze_series(
                 continue
             tr, r = axref
             y = att['value'][:, j]
+            integrals = error_integrals(ta, y, tr, r, axis=axis, wrap=(axis == 'yaw'))
+            if integrals is not None:  # ISE/IAE/ITAE: error_integrals, one definition
+                out['errors'][axis] = asdict(integrals)
             steps = detect_steps(tr, r, min_step) if ref.msgtype.endswith('Stamped') else []
             start = (initial_step(ta, y, tr, r, min_step)
                      if ref.msgtype.endswith('Stamped') else None)
