@@ -10,6 +10,7 @@ battery and a fault at t = 0.01 s:
   measurement time, released (and awaited) 2 ms later; ``/clock`` says the simulated time;
 - ``battery`` (sensor_msgs/BatteryState) is published, its voltage sagging under the load;
 - the fault's start is logged and reaches /diagnostics at once (WARN while it is active);
+- in realtime every sample that left the delay line is published, covariances filled;
 - a bad realism parameter is a one-line error naming it.
 """
 
@@ -109,6 +110,19 @@ def test_lockstep_plant_with_realism(ros_domain_id: int) -> None:
         assert float(values['battery_voltage']) == pytest.approx(
             node.sim.realism.battery_fields().voltage, abs=1e-3)
         assert values['fault_events'] == '1' and values['realism'] == 'imu, battery, faults'
+
+
+def test_realtime_plant_publishes_the_measured_states(ros_domain_id: int) -> None:
+    import time
+    with plant(ros_domain_id, **REALISM) as node:
+        for _ in range(5):
+            time.sleep(0.02)
+            node._realtime_tick()
+        imu = take(node, 'imu')
+        stamps = [stamp_ns(m) for m in imu]
+        assert len(imu) >= 10 and stamps == sorted(stamps)  # every sample that left the line
+        assert all(m.angular_velocity_covariance[0] > 0.0 for m in imu)
+        assert take(node, 'battery') and node.sim.realism.fault_events  # fault at 0.01 s
 
 
 @pytest.mark.parametrize('name, value, reason', [
