@@ -8,7 +8,7 @@ from quad_msgs_util.vehicle_parameters import (default_vehicle_file, load_vehicl
                                                vehicle_from_mapping, VehicleFileError)
 import yaml
 
-CONFIG = Path(__file__).resolve().parents[2] / 'quad_plant' / 'config'
+CONFIG = Path(__file__).resolve().parents[2] / 'quad_msgs_util' / 'config'
 OS4 = CONFIG / 'os4.yaml'
 
 

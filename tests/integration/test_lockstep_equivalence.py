@@ -40,7 +40,7 @@ PHYSICS_STEP = 0.001
 SAMPLES = round(MAX_SIM_TIME / CONTROL_PERIOD)  # states at 0, 2 ms, ..., 4.998 s
 TOLERANCE = 1e-9
 ROLL_SETPOINT = 0.35
-VEHICLE_FILE = os.path.join(INSTALL_DIR, 'quad_plant', 'share', 'quad_plant', 'config',
+VEHICLE_FILE = os.path.join(INSTALL_DIR, 'quad_msgs_util', 'share', 'quad_msgs_util', 'config',
                             'os4.yaml')
 CLI_LOST = ('the trajectory CLI exited 0 and printed "sent", but the controller never got the '
             'message: one-shot publish to a best-effort reader before it matched the writer '
