@@ -42,6 +42,8 @@ setup(
             'run_scenario = quad_control.cli.run_scenario:main',
             'certify = quad_control.cli.certify:main',
             'fuzzy_convert = quad_control.cli.fuzzy_convert:main',
+            'tune = quad_control.cli.tune:main',
+            'monte_carlo = quad_control.cli.monte_carlo:main',
             'replay = quad_control.cli.replay:main',
         ],
     },

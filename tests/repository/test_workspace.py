@@ -185,7 +185,8 @@ _REQUIRED = ('name', 'version', 'description', 'maintainer', 'license')
 #: PyPI only (requirements/runtime.txt), no rosdep key to declare.
 _PYTHON_KEYS = {'yaml': 'python3-yaml', 'numpy': 'python3-numpy', 'scipy': 'python3-scipy',
                 'matplotlib': 'python3-matplotlib', 'ruamel': 'python3-ruamel.yaml',
-                'rosbags': None, 'mcap': None, 'zstandard': None, 'lz4': None}
+                'rosbags': None, 'mcap': None, 'zstandard': None, 'lz4': None,
+                'distributed': None}  # distributed: the optional Dask extra (studies)
 #: ROS packages that this workspace's venv does not install (not on PyPI), so the ament
 #: index cannot tell that they are ROS packages.
 _ROS_NOT_INSTALLED = ('launch', 'launch_ros', 'ros2cli', 'rosbag2_py', 'tf2_msgs')

@@ -33,8 +33,8 @@ BatchedLaw = Union[BatchedLyapunovLaw, BatchedFuzzyLyapunovLaw, BatchedLqrLaw, B
 #: The laws the batched core has (geometric, of attitude_controller.LAWS, is not batched).
 BATCHED_LAWS = ('lyapunov', 'fuzzy', 'lqr', 'pid')
 #: What :meth:`BatchedClosedLoop.run` can record, one (K, rows, N) array each (K updates).
-RECORDS = ('angles', 'rates', 'reference', 'reference_rates', 'torque', 'voltages',
-           'saturated', 'rotor_speeds')
+RECORDS = ('angles', 'rates', 'reference', 'reference_rates', 'torque', 'thrust',
+           'voltages', 'saturated', 'rotor_speeds')
 
 
 @dataclass
@@ -99,7 +99,8 @@ class BatchedClosedLoop:
             signs[2] = -signs[2]
             law.observe_saturation(signs)
         return {'time': t, 'angles': angles, 'rates': rates, 'reference': reference,
-                'reference_rates': reference_rates, 'torque': torque, 'mixed': mixed}
+                'reference_rates': reference_rates, 'torque': torque, 'thrust': thrust,
+                'mixed': mixed}
 
     def run(self, duration: float, record: Sequence[str] = ()) -> BatchedLog:
         """Run ``duration`` seconds: round(duration / control period) updates (run_closed_loop)."""
@@ -109,7 +110,7 @@ class BatchedClosedLoop:
         count = round(duration / self.control_period)
         n = self.plant.count
         rows = {'angles': 3, 'rates': 3, 'reference': 3, 'reference_rates': 3, 'torque': 3,
-                'voltages': 4, 'saturated': 1, 'rotor_speeds': 4}
+                'thrust': 1, 'voltages': 4, 'saturated': 1, 'rotor_speeds': 4}
         arrays = {name: np.empty((count, rows[name], n),
                                  dtype=bool if name == 'saturated' else np.float64)
                   for name in record}
@@ -126,6 +127,8 @@ class BatchedClosedLoop:
                     array[k] = mixed.voltages
                 elif name == 'saturated':
                     array[k, 0] = mixed.saturated
+                elif name == 'thrust':  # the collective thrust command (control_effort force.z)
+                    array[k, 0] = out['thrust']
                 elif name == 'rotor_speeds':
                     array[k] = rotor_speeds
                 elif name == 'angles':

@@ -1,0 +1,148 @@
+"""
+The final check of a study: a written scenario flown once over DDS equals the batched core.
+
+The scenario file (tuned gains, or a Monte Carlo worst case) is loaded back, flown by the
+real nodes in lockstep with the project's scenario runner (recorder, controller, plant as
+processes), and its bag analysed exactly as ``run_scenario`` does; the same file is flown
+as one vehicle of the batched core and analysed by the same function
+(:func:`~quad_control.study.evaluation.scenario_metrics`). Every metric both have is
+compared: time metrics (settling, rise, peak, recovery, lags, saturated time) must agree
+to within one control period, the crossing found at the same sample, the others to 1e-9
+(absolute, or relative to the value when it is larger than 1).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+from typing import Any, Mapping, Optional
+
+from quad_control.simulation.scenario import load_scenario, Scenario
+from quad_control.study.evaluation import ALL_RECORDS, Case, fly_chunk, scenario_metrics
+import quad_msgs_util.vehicle_parameters as vehicle_parameters
+
+#: Metric names measured in seconds: compared to the sample, not to 1e-9.
+TIME_METRICS = ('rise_time', 'settling_time', 'peak_time', 'recovery_time', 'lag_xcorr',
+                'lag_phase', 'time_saturated', 'window', 'window_start', 'window_end',
+                't_step', 'duration')
+VALUE_TOLERANCE = 1e-9
+
+
+def predicted_metrics(scenario: Scenario) -> dict[str, Any]:
+    """Return the batched core's metrics of ``scenario`` flown as one vehicle."""
+    plant = vehicle_parameters.load_vehicle(scenario.vehicle_file)
+    controller = vehicle_parameters.load_vehicle(scenario.controller_vehicle_file)
+    return fly_chunk([Case(scenario, plant, controller)], ALL_RECORDS)[0]
+
+
+def compare_metrics(predicted: Mapping[str, Any], measured: Mapping[str, Any],
+                    control_period: float) -> list[dict[str, Any]]:
+    """Return one row per numeric metric of ``predicted``: both values, gap, tolerance, ok."""
+    rows = []
+    for key, value in predicted.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            if value is None and measured.get(key) is not None:
+                rows.append({'metric': key, 'predicted': None, 'measured': measured[key],
+                             'gap': None, 'tolerance': None, 'ok': False})
+            continue
+        other = measured.get(key)
+        leaf = key.rsplit('.', 1)[-1]
+        tolerance = (control_period if leaf in TIME_METRICS
+                     else VALUE_TOLERANCE * max(1.0, abs(float(value))))
+        if other is None or isinstance(other, bool) or not isinstance(other, (int, float)):
+            rows.append({'metric': key, 'predicted': value, 'measured': other, 'gap': None,
+                         'tolerance': tolerance, 'ok': False})
+            continue
+        gap = abs(float(value) - float(other))
+        rows.append({'metric': key, 'predicted': float(value), 'measured': float(other),
+                     'gap': gap, 'tolerance': tolerance,
+                     'ok': bool(math.isfinite(gap) and gap <= tolerance)})
+    return rows
+
+
+#: Topics whose every sample the metrics use: a bag missing some is flown again.
+COMPLETE_TOPICS = ('attitude', 'attitude_reference', 'control_effort', 'motor_command')
+#: DDS runs tried for a complete bag (the recorder can drop samples of a fast lockstep run).
+ATTEMPTS = 3
+
+
+class IncompleteBag(RuntimeError):
+    """Every attempt's bag lacked samples; the message gives the counts."""
+
+
+def missing_samples(series: Any, scenario: Scenario) -> dict[str, int]:
+    """Return ``{topic: samples missing}`` of a run's bag (one sample per control update)."""
+    expected = round(scenario.duration / scenario.control_period)
+    out = {}
+    for topic in COMPLETE_TOPICS:
+        found = series.get(topic)
+        count = len(found) if found is not None else 0
+        if count < expected:
+            out[topic] = expected - count
+    return out
+
+
+def _clear_run(directory: str) -> None:
+    """Remove an earlier run's bag/ and logs/ (and nothing else) so the recorder can write."""
+    if not os.path.isdir(directory):
+        return
+    left = set(os.listdir(directory)) - {'bag', 'logs'}
+    if left:
+        raise FileExistsError(f'{directory}: holds {sorted(left)[0]}, not only an earlier '
+                              'final check run (bag/, logs/); choose another directory')
+    shutil.rmtree(directory)
+
+
+def dds_metrics(scenario: Scenario, outdir: str, composed: bool = False,
+                attempts: int = ATTEMPTS) -> tuple[dict[str, Any], int]:
+    """
+    Fly ``scenario`` over DDS in lockstep into ``outdir``; return its bag's metrics.
+
+    Also returns the number of runs it took: a bag that lost samples (the recorder is a
+    best-effort subscriber of a lockstep run going as fast as the CPU allows) is flown again,
+    at most ``attempts`` times; then :class:`IncompleteBag`.
+    """
+    from quad_control.simulation.scenario_runner import ScenarioRun
+    from quad_msgs_util.analysis.bag_series import read_bag_series
+    controller = vehicle_parameters.load_vehicle(scenario.controller_vehicle_file)
+    lost: dict[str, int] = {}
+    for attempt in range(1, attempts + 1):
+        target = outdir if attempt == 1 else f'{outdir}_attempt{attempt}'
+        _clear_run(target)
+        bag = ScenarioRun(scenario, target, lockstep=True, composed=composed).run()
+        series = read_bag_series(bag)
+        lost = missing_samples(series, scenario)
+        if not lost:
+            return scenario_metrics(series, scenario, controller), attempt
+    raise IncompleteBag(f'{outdir}: every one of {attempts} DDS runs lost samples in the '
+                        'bag (last: ' + ', '.join(f'{t} {n}' for t, n in lost.items())
+                        + ' missing); the recorder did not keep up')
+
+
+def final_check(scenario_file: str, outdir: str, composed: bool = False,
+                measured: Optional[Mapping[str, Any]] = None,
+                predicted: Optional[Mapping[str, Any]] = None) -> dict[str, Any]:
+    """
+    Fly ``scenario_file`` over DDS and on the batched core; return the comparison.
+
+    ``{'scenario', 'rows', 'ok', 'largest_value_gap', 'largest_time_gap', 'bag'}``;
+    ``measured`` skips the DDS run (metrics of an earlier one); ``predicted`` replaces the
+    one-vehicle batched run (the numbers of a larger batch that flew this case).
+    """
+    scenario = load_scenario(scenario_file)
+    if predicted is None:
+        predicted = predicted_metrics(scenario)
+    runs = 0
+    if measured is None:
+        os.makedirs(outdir, exist_ok=True)
+        measured, runs = dds_metrics(scenario, outdir, composed)
+    rows = compare_metrics(predicted, measured, scenario.control_period)
+    value_gaps = [r['gap'] for r in rows if r['gap'] is not None
+                  and r['metric'].rsplit('.', 1)[-1] not in TIME_METRICS]
+    time_gaps = [r['gap'] for r in rows if r['gap'] is not None
+                 and r['metric'].rsplit('.', 1)[-1] in TIME_METRICS]
+    return {'scenario': scenario_file, 'rows': rows, 'ok': all(r['ok'] for r in rows),
+            'compared': len(rows), 'largest_value_gap': max(value_gaps, default=0.0),
+            'largest_time_gap': max(time_gaps, default=0.0),
+            'bag': os.path.join(outdir, 'bag'), 'dds_runs': runs}
