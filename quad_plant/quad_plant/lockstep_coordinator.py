@@ -163,10 +163,8 @@ class LockstepCoordinator(Node):
             self.malformed += 1
             self.warnings.warn('malformed', f'{vehicle}: dropped a command: {error}')
             return
+        # Not classic CDR (rclpy read it): the plant reads it the same way, so it goes on as is.
         stamp = reading if isinstance(reading, int) else stamp_nanoseconds(reading.header.stamp)
-        if not isinstance(reading, int):  # not classic CDR: send on what rclpy would send
-            from rclpy.serialization import serialize_message
-            data = serialize_message(reading)
         self._apply(self.barrier.answer(vehicle, stamp, data, time.monotonic()))
         gate = self.gate_subs.pop(vehicle, None)
         if gate is not None:  # the plant has started: the start gate has done its job
