@@ -156,6 +156,17 @@ def test_battery_caps_the_applied_voltage() -> None:
     assert sim.snapshot().voltages == (9.0,) * 4 and sim.realism.limited_steps == 0
 
 
+def test_scalar_battery_step_is_the_batched_one() -> None:
+    from quad_plant.realism.battery import Battery, BatteryConfig
+    config = BatteryConfig(enabled=True, initial_soc=0.5, efficiency=0.9, capacity=0.01)
+    batched, scalar = Battery(config), Battery(config)
+    for power in [0.0, 50.0, 300.0, 5000.0] * 200:  # light, heavy, overloaded; SoC falls
+        expected = batched.step_power(np.array([power]), 0.001)[0]
+        assert scalar.step_power_one(power, 0.001) == pytest.approx(expected, rel=1e-12)
+        assert scalar.overloaded[0] == batched.overloaded[0]
+    assert scalar.soc[0] == pytest.approx(batched.soc[0], rel=1e-12) and scalar.soc[0] < 0.4
+
+
 def test_imu_delay_releases_the_undelayed_samples_later() -> None:
     imu = dict(NOISE)
     plain = Simulation(VEHICLE, realism=realism(seed=5, imu=imu), imu_rate=500.0)

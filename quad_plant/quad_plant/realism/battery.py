@@ -26,6 +26,7 @@ segment the constant-current sag has a closed form, which the test checks).
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from dataclasses import dataclass, field
 import math
 from typing import Any
@@ -208,6 +209,38 @@ class Battery:
     def step_power(self, power: Any, dt: float) -> np.ndarray:
         """Deliver ``power`` [W] (n,) for ``dt`` [s] (per physics step); return the voltage."""
         return self.step_current(self.load_current(power), dt)
+
+    def step_power_one(self, power: float, dt: float) -> float:
+        """
+        :meth:`step_power` of a one-pack battery in plain floats (the plant calls it per step).
+
+        The same equations (np.interp's formula for the table), at a tenth of the cost of
+        numpy on arrays of one; a test checks both agree.
+        """
+        c = self.config
+        r = c.internal_resistance
+        soc = float(self.soc[0])
+        p = max(float(power), 0.0) / c.efficiency
+        ocv = self._ocv_one(soc)
+        discriminant = ocv * ocv - 4.0 * r * p
+        overloaded = discriminant < 0.0
+        if overloaded:
+            current = ocv / (2.0 * r)
+        else:
+            current = 2.0 * p / (ocv + math.sqrt(discriminant)) if p > 0.0 else 0.0
+        soc = min(max(soc - current * dt / (3600.0 * c.capacity), 0.0), 1.0)
+        voltage = self._ocv_one(soc) - current * r
+        self.overloaded[0], self.soc[0], self.current[0], self.voltage[0] = (
+            overloaded, soc, current, voltage)
+        return voltage
+
+    def _ocv_one(self, soc: float) -> float:
+        """Pack open-circuit voltage at one ``soc`` (np.interp's formula, clipped to [0, 1])."""
+        xs, ys = self.config.ocv_soc, self.config.ocv_cell_voltage
+        x = min(max(soc, 0.0), 1.0)
+        j = min(max(bisect_right(xs, x) - 1, 0), len(xs) - 2)
+        slope = (ys[j + 1] - ys[j]) / (xs[j + 1] - xs[j])
+        return self.config.cells * (slope * (x - xs[j]) + ys[j])
 
     def state_fields(self, index: int = 0) -> BatteryStateFields:
         """sensor_msgs/BatteryState values of vehicle ``index`` (current < 0 while discharging)."""

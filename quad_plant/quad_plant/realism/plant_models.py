@@ -27,7 +27,6 @@ from dataclasses import replace
 import math
 from typing import Any, Optional, Sequence, TYPE_CHECKING
 
-import numpy as np
 from quad_msgs_util.vehicle_parameters import VehicleParameters
 from quad_plant.realism.battery import Battery, BatteryStateFields
 from quad_plant.realism.config import RealismConfig
@@ -190,7 +189,7 @@ class PlantRealism:
         for u, w, scale in zip(voltages, speeds, torque):
             if scale > 0.0:  # a dead motor (open circuit) draws nothing
                 power += max(u * (u - self._back_emf * w) / self._resistance, 0.0)
-        self.battery.step_power(np.array([power]), self.physics_step)
+        self.battery.step_power_one(power, self.physics_step)
 
     # -- IMU ---------------------------------------------------------------------------------
     def is_sample_step(self, step: int) -> bool:
