@@ -12,8 +12,9 @@ installed ``replay`` plays the bag against each:
   after the setpoint is in (k1 damps the roll rate, which is exactly 0 at step 0 from rest),
   and every later step differs.
 
-And the failures: no controller in the namespace is one line and exit 3; SIGINT while it waits
-is one line and exit 130; never a traceback.
+And the failures: no controller in the namespace, or no answer to a step the recording has
+one for (the controller refuses that imu), is one line and exit 3; SIGINT while it waits is one
+line and exit 130; never a traceback.
 """
 
 from __future__ import annotations
@@ -104,21 +105,31 @@ def test_replay_is_identical_on_our_recording_and_reports_a_changed_gain(
     assert_clean(changed)
 
 
-def test_no_controller_and_sigint_are_one_line(launcher: Any, install_exe: Any,
-                                               tmp_path: Path) -> None:
+def test_no_controller_a_refused_step_and_sigint_are_one_line(
+        launcher: Any, install_exe: Any, tmp_path: Path) -> None:
     from quad_msgs_util.bag.bag_writer import BagWriter, offered_qos
     from quad_msgs_util.ros.cdr_codec import ImuEncoder, JointStateEncoder
 
+    # Started first (it takes seconds): the controller that will refuse step 1.
+    refusing = launcher.start('refusing', [install_exe('quad_control', 'controller_node'),
+                                           '--ros-args', '-r', '__ns:=/refusing'])
+    # Three steps, all answered in the "recording"; step 1's quaternion has norm 0.5, which
+    # the controller refuses (norm 1 +- 0.1), so no answer comes for it.
     bag = tmp_path / 'bag'
     writer = BagWriter(bag)
     writer.add_topic('/imu', 'sensor_msgs/msg/Imu', [offered_qos()])
     writer.add_topic('/motor_command', 'sensor_msgs/msg/JointState', [offered_qos()])
-    imu = ImuEncoder('base_link').encode(0, (0, 0, 0, 1), (0, 0, 0), (0, 0, 9.81))
+    imu = ImuEncoder('base_link')
     rotors = JointStateEncoder(('rotor_1', 'rotor_2', 'rotor_3', 'rotor_4'))
-    writer.write('/imu', 0, imu)
-    writer.write('/motor_command', 0, rotors.encode(0, [1.0] * 4, [1.0] * 4))
+    for k, quaternion in enumerate([(0, 0, 0, 1), (0, 0, 0, 0.5), (0, 0, 0, 1)]):
+        t = k * 2_000_000
+        writer.write('/imu', t, imu.encode(t, quaternion, (0, 0, 0), (0, 0, 9.81)))
+        writer.write('/motor_command', t, rotors.encode(t, [1.0] * 4, [1.0] * 4))
     writer.close()
     replay = install_exe('quad_control', 'replay')
+    # The three runs overlap where they can (each spends seconds importing).
+    waiting = launcher.start('interrupted', [replay, str(bag), '--namespace', '/nobody',
+                                             '--wait', '60'])
     absent = launcher.run('no controller', [replay, str(bag), '--namespace', '/nobody',
                                             '--wait', '1'], timeout=REPLAY_TIMEOUT)
     lines = absent.stderr.strip().splitlines()
@@ -128,11 +139,19 @@ def test_no_controller_and_sigint_are_one_line(launcher: Any, install_exe: Any,
         absent.describe()
     assert_clean(absent)
 
-    waiting = launcher.start('interrupted', [replay, str(bag), '--namespace', '/nobody',
-                                             '--wait', '60'])
     waiting.wait_for_line('waiting for the controller', 60.0)
     waiting.proc.send_signal(signal.SIGINT)
     assert waiting.wait(15.0) == 130, waiting.describe()
     assert waiting.stderr.strip().splitlines()[-1] == ('replay: interrupted while waiting for '
                                                        'the controller and replaying')
     assert_clean(waiting)
+
+    refusing.wait_for_line('controller lyapunov', 60.0)
+    refused = launcher.run('refused step', [replay, str(bag), '--namespace', '/refusing',
+                                            '--step-timeout', '1'], timeout=REPLAY_TIMEOUT)
+    assert refused.proc.returncode == 3, refused.describe()
+    assert refused.stderr.strip().splitlines()[-1] == (
+        'replay: error: no /refusing/motor_command answering imu stamped 0.002000 s (step 1 '
+        'of 3) within 1 s: the controller stopped, or refused that imu'), refused.describe()
+    assert_clean(refused)
+    assert_clean(refusing)
