@@ -54,6 +54,8 @@ BENCHMARKS = (
     ('trajectory', 'bench_trajectory.py', 6, 180.0, ('worst command stamp gap, 5000-point '
                                                      'trajectory', '<= 10 ms')),
     ('batched', 'bench_batched.py', 7, 300.0, ('batched closed loop', '>= 3,000,000/s')),
+    ('multi_vehicle', 'bench_multi_vehicle_lockstep.py', 8, 300.0,
+     ('vehicles in one lockstep', 'info')),
 )
 
 

@@ -27,9 +27,9 @@ from conftest import install_exe, PACKAGES, REPO_ROOT
 import pytest
 
 EXECUTABLES = {
-    'quad_plant': ['plant_node'],
+    'quad_plant': ['plant_node', 'lockstep_coordinator'],
     'quad_control': ['controller_node', 'attitude_sim', 'setpoint', 'trajectory',
-                     'run_scenario'],
+                     'run_scenario', 'certify', 'fuzzy_convert'],
     'quad_msgs_util': ['record', 'analyze'],
 }
 
