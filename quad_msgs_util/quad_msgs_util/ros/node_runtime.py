@@ -1,14 +1,43 @@
 """
 Start and stop an rclpy node the same way in every executable of the system.
 
-rclpy.init() installs SIGINT/SIGTERM handlers; spinning then ends with
-KeyboardInterrupt or ExternalShutdownException. Both are a normal stop: the
-node is given a chance to close what it holds, destroyed, and the process
-exits 0 without a traceback.
+A SIGINT or SIGTERM is a normal stop at every moment of :func:`run_nodes`, start-up and close
+included: the nodes built so far are given a chance to close what they hold, destroyed, and
+the process exits 0 without a traceback. Launch sends them at any moment (it stops a vehicle
+when one of its nodes exits, sometimes while another is still inside ``rclpy.init()``), so:
+
+* :class:`StopSignals` becomes the Python-level handler of both signals first thing. It only
+  records the stop and raises nothing: no KeyboardInterrupt can land inside ``rclpy.init()``,
+  a constructor or a close, where it was a traceback (issue 16).
+* Start-up (``rclpy.init()``, the nodes' constructors, the executor) runs without rclpy's
+  handlers (``signal_handler_options=NO``) and looks at the record between its steps: a
+  signal there leaves a valid context, so no constructor fails half-way (rclpy's RCLError,
+  "Failed to fini rosout publisher", "Failed to publish log message to rosout") and the
+  nodes built are destroyed normally. A second signal while starting exits at once (the
+  sender insists: launch follows its SIGINT with a SIGTERM after 5 s).
+* When spinning starts, rclpy's own handlers are installed (``install_signal_handlers``), on
+  top of ours and chained to it: from then on a signal also shuts the context down and wakes
+  the executor at once, from rclpy's signal thread, as it always did. Spinning also ends on
+  the record alone (waits of at most :data:`SPIN_PERIOD`).
+* The close ignores SIGINT (launch may forward a second one), a SIGTERM then ends the
+  process at once, and a close that hangs ends after :data:`CLOSE_TIMEOUT` s with the
+  threads' stacks on stderr and exit code 1 (faulthandler), instead of needing a SIGKILL.
+
+Order matters: ``signal.signal()`` replaces the process's handler (sigaction), so called after
+rclpy's handlers are in, it removes rclpy's C handler. A signal then reaches only the
+Python-level handler, which runs when the main thread next executes Python code: a main
+thread blocked in ``rcl_wait`` never does, and the node ignores SIGINT. Here every
+``signal.signal()`` comes before rclpy's handlers are installed or after spinning has ended.
+
+Not covered: the interpreter's own start-up and the executable's imports, before
+:func:`run_nodes` runs (Python's default handlers: a KeyboardInterrupt traceback for SIGINT,
+death by SIGTERM).
 """
 
 from __future__ import annotations
 
+import atexit
+import faulthandler
 import functools
 import gc
 import math
@@ -16,6 +45,7 @@ import os
 import signal
 import sys
 import time
+import warnings
 from typing import Any, Callable, Optional, Sequence
 
 from quad_msgs_util.ros.lean_executor import LeanExecutor
@@ -24,6 +54,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import install_signal_handlers, SignalHandlerOptions
 
 #: Values of $QUAD_EXECUTOR.
 EXECUTORS = ('lean', 'single')
@@ -91,6 +122,61 @@ class ThrottledWarnings:
         self._node.get_logger().warning(text + more)
 
 
+#: The signals that stop a node (launch sends SIGINT, then SIGTERM).
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+#: Longest wait of one spin [s]: a stop recorded without rclpy's handler ends spinning this late.
+SPIN_PERIOD = 0.5
+#: Seconds a close may take before the process leaves anyway (exit code 1, stacks on stderr).
+CLOSE_TIMEOUT = 10.0
+
+
+class StopSignals:
+    """
+    The Python-level SIGINT/SIGTERM handler of :func:`run_nodes`: it records a stop.
+
+    Installed before ``rclpy.init()``, so rclpy's handlers chain to it. It never raises: a
+    stop is taken where start-up and spinning ask :meth:`requested`, never in the middle
+    of rclpy's or a node's code. While ``starting``, a second signal exits at once.
+    """
+
+    def __init__(self) -> None:
+        self.received: Optional[int] = None
+        self.starting = True
+        for number in STOP_SIGNALS:
+            signal.signal(number, self._handle)
+
+    def requested(self) -> bool:
+        """
+        Say whether a stop signal has come, once every pending Python-level handler has run.
+
+        A signal that lands in another thread (a DDS thread, say) trips Python's flag but
+        may not make the main thread run the handler before it next checks for signals;
+        pthread_sigmask (changing nothing here) makes that check. rclpy's part of such a
+        signal (the context shut down, and the errors it causes) can come first.
+        """
+        signal.pthread_sigmask(signal.SIG_BLOCK, ())
+        return self.received is not None
+
+    def _handle(self, number: int, frame: Any) -> None:
+        """Record the first signal; exit at once on another one during start-up."""
+        if self.received is None:
+            self.received = number
+        elif self.starting:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(0)
+
+    def close(self) -> None:
+        """From now on: SIGINT is ignored, SIGTERM ends the process at once."""
+        self.starting = False
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+class _Stop(Exception):
+    """A stop signal was recorded during start-up: leave it (a normal stop, exit 0)."""
+
+
 def run_node(factory: Callable[[], Node], args: Optional[Sequence[str]] = None,
              farewell: Optional[Callable[[Node], str]] = None) -> int:
     """Create the node, spin it until a signal, close it cleanly; return the exit code."""
@@ -102,65 +188,126 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Optional[Sequence[s
     """
     Create the nodes, spin them in one executor until a signal, close them; return the code.
 
-    ``farewell(node)`` gives a last line (a summary) for each node; it is logged under the
-    node's logger name once the node is destroyed, so that it goes to the console and the
-    log file but not to /rosout, whose publisher the signal has already invalidated (rcl
-    printed "Failed to publish log message to rosout" for it before).
+    0 for a stop (a signal, at any moment; a node's SystemExit gives its own code), 2 for
+    bad ROS arguments or a start-up configuration error (one line, no traceback).
+
+    ``farewell(node)`` gives a last line (a summary) for each node that spun; it is logged
+    under the node's logger name once the node is destroyed, so that it goes to the console
+    and the log file but not to /rosout, whose publisher the signal has already invalidated
+    (rcl printed "Failed to publish log message to rosout" for it before).
 
     Several nodes in one process is ROS 2's manual composition: each stays a node of its own
     (name, parameters, topics), and the messages between them never wake another process.
     """
     try:
-        rclpy.init(args=args)
-    except RCLError as error:
-        # A malformed --ros-args (e.g. ``-p name`` without ``:=value``): rcl's reason, one line.
-        reason = ' '.join(str(error).split()).split(', at /')[0]
-        print(f'error: invalid ROS arguments: {reason}', file=sys.stderr)
-        return 2
+        stop = StopSignals()
+    except KeyboardInterrupt:  # SIGINT before the handler was in place: nothing started yet
+        return 0
     nodes: list[Node] = []
+    spun = False
     code = 0
     try:
         try:
-            for factory in factories:
-                nodes.append(factory())
-        except ValueError as error:
-            # Start-up configuration errors (bad parameter, file): one line, no traceback.
-            print(f'error: {error}', file=sys.stderr)
-            sys.stdout.flush()
-            sys.stderr.flush()
-            # Leave at once: a half-built rclpy node can deadlock the interpreter's
-            # teardown (seen once: a controller with a missing vehicle file printed this
-            # line and then hung). Nothing has run yet, so there is nothing to close.
-            os._exit(2)
+            # rclpy's handlers come when spinning starts (below), not here: a signal during
+            # start-up must not shut the context down under the constructors.
+            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        except RCLError as error:
+            # A malformed --ros-args (``-p name`` without ``:=value``): rcl's reason, one line.
+            reason = ' '.join(str(error).split()).split(', at /')[0]
+            print(f'error: invalid ROS arguments: {reason}', file=sys.stderr)
+            return 2
+        _build(factories, stop, nodes)
         executor = make_executor()
         for node in nodes:
             executor.add_node(node)
+        _check(stop)
         # Everything built so far (modules, the nodes) lives as long as the process: keep
         # it out of the cyclic collector, whose full passes over it took milliseconds.
         gc.freeze()
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
+        stop.starting = False
+        # rclpy's own handlers, chained on ours (installed before them): from now on a signal
+        # also shuts the context down and wakes the executor at once, as it always did.
+        install_signal_handlers(SignalHandlerOptions.ALL)
+        spun = True
+        while stop.received is None and executor.context.ok():
+            executor.spin_once(timeout_sec=SPIN_PERIOD)
+    except (_Stop, KeyboardInterrupt, ExternalShutdownException):
         pass
-    except SystemExit as stop:
-        code = stop.code if isinstance(stop.code, int) else 0
+    except SystemExit as exit_:
+        code = exit_.code if isinstance(exit_.code, int) else 0
     except Exception:
-        # SIGTERM/SIGINT shut the context down while a callback was publishing or the
-        # executor was waiting: rclpy then raises from inside spin. That is a normal stop;
-        # anything raised while the context is still valid is a real error.
-        if not nodes or rclpy.ok(context=nodes[0].context):
+        # The signal shut the context down while a callback was publishing, the executor was
+        # waiting or a constructor was creating entities: rclpy then raises from there. That
+        # is a normal stop; anything raised with no signal and a valid context is an error.
+        if not stop.requested() and rclpy.ok():
             raise
     finally:
-        # A second SIGINT must not break the close: ros2 launch, when its stdin is not a
-        # terminal, forwards its own SIGINT on top of the one the process group got, and that
-        # one used to land in destroy_node() as a KeyboardInterrupt traceback. A SIGTERM now
-        # ends the process at once, without a traceback.
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        stop.close()
+        _bound_the_close()
         for node in nodes:
-            line = farewell(node) if farewell is not None else ''
+            line = farewell(node) if farewell is not None and spun else ''
             logger_name = node.get_logger().name
             node.destroy_node()
             if line:
                 rclpy.logging.get_logger(logger_name).info(line)
         rclpy.try_shutdown()
+        faulthandler.cancel_dump_traceback_later()
     return code
+
+
+def _bound_the_close() -> None:
+    """
+    End the process if the close, or the interpreter's exit after it, hangs (CLOSE_TIMEOUT).
+
+    faulthandler's watchdog is a C thread: it works even while the interpreter finalizes,
+    when no Python thread runs any more. The stacks it writes say where the close hung.
+    """
+    faulthandler.dump_traceback_later(CLOSE_TIMEOUT, exit=True)
+    global _EXIT_BOUNDED
+    if not _EXIT_BOUNDED:
+        _EXIT_BOUNDED = True
+        atexit.register(faulthandler.dump_traceback_later, CLOSE_TIMEOUT, exit=True)
+
+
+_EXIT_BOUNDED = False
+
+
+def _check(stop: StopSignals) -> None:
+    """Leave the start-up (raise _Stop) when a stop signal has come."""
+    if stop.requested():
+        raise _Stop()
+
+
+def _build(factories: Sequence[Callable[[], Node]], stop: StopSignals,
+           nodes: list[Node]) -> None:
+    """
+    Build the nodes into ``nodes``; a configuration error (ValueError) exits 2 with one line.
+
+    A signal between two constructors is a stop (_Stop). A signal inside one is a stop too:
+    the constructor finishes, or raises because the signal shut the context down under it
+    (rclpy's RCLError), which :func:`run_nodes` then takes as the stop. The warnings rclpy
+    gives for what it could not create or undo in a context shut down under it ("Failed to
+    fini rosout publisher", a RuntimeWarning) are dropped after a stop and shown otherwise.
+    """
+    caught: list[warnings.WarningMessage] = []
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            for factory in factories:
+                _check(stop)
+                try:
+                    nodes.append(factory())
+                except ValueError as error:
+                    if stop.requested():
+                        raise _Stop() from None
+                    # Start-up configuration errors (bad parameter, file): one line.
+                    print(f'error: {error}', file=sys.stderr)
+                    sys.stdout.flush()
+                    sys.stderr.flush()
+                    # Leave at once: a half-built rclpy node can deadlock the interpreter's
+                    # teardown (seen once: a controller with a missing vehicle file printed
+                    # this line and then hung). Nothing has run yet: nothing to close.
+                    os._exit(2)
+    finally:
+        for warning in () if stop.requested() else caught:
+            warnings.showwarning(warning.message, warning.category, warning.filename,
+                                 warning.lineno, warning.file, warning.line)
