@@ -275,18 +275,10 @@ def test_the_ghost_arrows_point_along_the_reference_axes_seen_from_the_body() ->
         [pytest.approx(a, abs=1e-15) for a in ((1, 0, 0), (0, 1, 0), (0, 0, 1))]
 
 
-@pytest.mark.parametrize('value, namespace', [
-    ('auto', '/'), ('auto', '/v0'), ('auto', '/fleet/v1/'), ('', '/v0'), ('quad3', '/'),
-    ('a/b/', '/x'), ('/bad', '/'), ('sp ace', '/'), ('a//b', '/'),
-])
-def test_the_marker_frame_prefix_is_the_plants(value: str, namespace: str) -> None:
+def test_the_marker_frame_prefix_is_the_plants() -> None:
+    # One rule for plant and controller: the plant re-exports the interface's function, so
+    # the controller's marker frames are the plant's TF frames in every namespace (its values
+    # are tested in quad_plant/test/test_vehicle_frames.py).
     from quad_msgs_util.interface import frame_prefix
     from quad_plant.vehicle_frames import frame_prefix as plant_prefix
-    try:
-        expected = plant_prefix(value, namespace)
-    except ValueError as error:
-        with pytest.raises(ValueError, match='parameter frame_prefix'):
-            frame_prefix(value, namespace)
-        assert str(error).startswith('parameter frame_prefix')
-        return
-    assert frame_prefix(value, namespace) == expected
+    assert plant_prefix is frame_prefix

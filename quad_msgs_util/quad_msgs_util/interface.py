@@ -36,9 +36,8 @@ def frame_prefix(value: str, namespace: str) -> str:
     ``auto``: the namespace without its leading ``/``, plus ``/`` (``/v0`` -> ``v0/``, ``/`` ->
     ``''``); ``''``: no prefix; anything else is used with a ``/`` appended if it has none.
     Raises a one-line ValueError on a prefix tf2 would not take as part of a frame id. The
-    rule of the plant's frames (quad_plant.vehicle_frames.frame_prefix, checked equal by
-    quad_control/test/test_setpoint_interfaces.py), here so that the controller names the
-    same frames without importing the plant.
+    one rule of the plant's TF frames (quad_plant.vehicle_frames re-exports it) and the
+    controller's marker frames, here so that the controller needs no plant.
     """
     if value == AUTO_PREFIX:
         stripped = namespace.strip('/')

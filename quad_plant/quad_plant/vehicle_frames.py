@@ -29,21 +29,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-import re
 from typing import Protocol, Sequence
 
 from quad_msgs_util.attitude_math import rotation_matrix
-from quad_msgs_util.interface import ROTOR_NAMES
+# The frame-prefix rule is the interface's, shared with the controller (re-exported here).
+from quad_msgs_util.interface import AUTO_PREFIX, frame_prefix, ROTOR_NAMES  # noqa: F401
 
-#: frame_prefix value that takes the prefix from the node's namespace.
-AUTO_PREFIX = 'auto'
 STAND = 'stand'
 MODES = ('attitude', 'free_flight')
 #: Spin direction of each rotor along body +z (rotors 1 and 3 counter-clockwise from above).
 ROTOR_SPIN = (1.0, -1.0, 1.0, -1.0)
 #: Unit arm directions in the body (FLU) frame, in the mixer's rotor order.
 ARM_DIRECTIONS = ((1.0, 0.0), (0.0, -1.0), (-1.0, 0.0), (0.0, 1.0))
-_PREFIX_PATTERN = re.compile(r'[A-Za-z0-9_]+(/[A-Za-z0-9_]+)*/?')
 _TWO_PI = 2.0 * math.pi
 
 Vector = tuple[float, float, float]
@@ -59,26 +56,6 @@ class Snapshot(Protocol):
     rotor_speeds: tuple[float, float, float, float]
     position: Vector
     thrust_coefficient: float
-
-
-def frame_prefix(value: str, namespace: str) -> str:
-    """
-    Return the frame prefix a ``frame_prefix`` parameter value gives in ``namespace``.
-
-    ``auto``: the namespace without its leading ``/``, plus ``/`` (``/v0`` -> ``v0/``, ``/`` ->
-    ``''``); ``''``: no prefix; anything else is used with a ``/`` appended if it has none.
-    Raises a one-line ValueError on a prefix tf2 would not take as part of a frame id.
-    """
-    if value == AUTO_PREFIX:
-        stripped = namespace.strip('/')
-        return f'{stripped}/' if stripped else ''
-    if value == '':
-        return ''
-    if not _PREFIX_PATTERN.fullmatch(value):
-        shown = value if len(value) <= 40 else value[:37] + '...'
-        raise ValueError(f'parameter frame_prefix = {shown!r}: must be auto, empty, or names of '
-                         'letters, digits and _ joined by / (no leading /)')
-    return value if value.endswith('/') else value + '/'
 
 
 @dataclass(frozen=True)
