@@ -77,7 +77,7 @@ def test_c_methods_exist(name, methods):
 
 def test_every_private_attribute_in_the_module_is_listed():
     """An underscore access added to rclpy_compat without its entry (and test) fails here."""
-    path = os.path.join(REPO_ROOT, 'quad_msgs_util', 'quad_msgs_util', 'rclpy_compat.py')
+    path = os.path.join(REPO_ROOT, 'quad_msgs_util', 'quad_msgs_util', 'ros', 'rclpy_compat.py')
     with open(path, encoding='utf-8') as stream:
         used = set(re.findall(r'\b(?:executor|subscription|future|waitable)\.(_\w+)',
                               stream.read()))
