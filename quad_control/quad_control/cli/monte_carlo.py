@@ -155,12 +155,16 @@ def _run(study: Any, values: dict[str, float], args: argparse.Namespace, runner:
     figure = distribution_figure(study, result, Path(out) / 'distributions.png')
     checks = []
     if args.rerun:
-        from quad_control.study.final_check import final_check
+        from quad_control.study.final_check import checked
         for case in worst:
             sys.stderr.write(f'monte_carlo: rerun over DDS: {os.path.basename(case["file"])}\n')
             name = os.path.splitext(os.path.basename(case['file']))[0]
-            checks.append(final_check(case['file'], os.path.join(out, 'rerun', name),
-                                      predicted=case['metrics']))
+            checks.append(checked(case['file'], os.path.join(out, 'rerun', name),
+                                  predicted=case['metrics']))
+            sys.stderr.write(f'monte_carlo: {checks[-1]["compared"]} metrics, largest gap '
+                             f'{checks[-1]["largest_value_gap"]:.3g} (values), '
+                             f'{checks[-1]["largest_time_gap"]:.3g} s (times): '
+                             f'{"equal" if checks[-1]["ok"] else "DIFFERENT"}\n')
     with open(os.path.join(out, 'report.md'), 'w', encoding='utf8') as stream:
         stream.write(report_markdown(study, result, worst, figure, checks, command, wall))
     with open(os.path.join(out, 'results.json'), 'w', encoding='utf8') as stream:

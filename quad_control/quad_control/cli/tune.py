@@ -173,13 +173,13 @@ def _run(study: Any, args: argparse.Namespace, out: str, runner: Any, command: s
     check = None
     failed = False
     if not args.no_check:
-        from quad_control.study.final_check import final_check
+        from quad_control.study.final_check import checked
         check = []
         for scenario in study.scenarios:
             path = files[f'tuned scenario {scenario.name}']
             sys.stderr.write(f'tune: final check over DDS: {os.path.basename(path)}\n')
-            c = final_check(path, os.path.join(out, 'final_check', scenario.name),
-                            composed=args.composed)
+            c = checked(path, os.path.join(out, 'final_check', scenario.name),
+                        composed=args.composed)
             check.append(c)
             failed |= not c['ok']
             sys.stderr.write(f'tune: {c["compared"]} metrics, largest gap '

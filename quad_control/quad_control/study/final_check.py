@@ -16,8 +16,10 @@ from __future__ import annotations
 import math
 import os
 import shutil
+import sys
 from typing import Any, Mapping, Optional
 
+import numpy as np
 from quad_control.simulation.scenario import load_scenario, Scenario
 from quad_control.study.evaluation import ALL_RECORDS, Case, fly_chunk, scenario_metrics
 import quad_msgs_util.vehicle_parameters as vehicle_parameters
@@ -71,15 +73,30 @@ class IncompleteBag(RuntimeError):
     """Every attempt's bag lacked samples; the message gives the counts."""
 
 
-def missing_samples(series: Any, scenario: Scenario) -> dict[str, int]:
-    """Return ``{topic: samples missing}`` of a run's bag (one sample per control update)."""
+def bag_problems(series: Any, scenario: Scenario) -> dict[str, str]:
+    """
+    Return ``{topic: problem}`` of a run's bag; empty when the bag is the whole run.
+
+    Each topic must hold one sample per control update, stamped exactly at the updates'
+    times (k control periods, integer nanoseconds).
+
+    Fewer samples: the recorder dropped some; more, or other stamps: messages of another
+    run on the same DDS domain reached the recorder. Either way the bag is not this run's.
+    """
     expected = round(scenario.duration / scenario.control_period)
+    period_ns = round(scenario.control_period * 1e9)
+    ns = np.arange(expected, dtype=np.int64) * period_ns
+    grid = (ns // 1_000_000_000).astype(np.float64) + 1e-9 * (ns % 1_000_000_000)
     out = {}
     for topic in COMPLETE_TOPICS:
         found = series.get(topic)
         count = len(found) if found is not None else 0
         if count < expected:
-            out[topic] = expected - count
+            out[topic] = f'{expected - count} of {expected} samples missing'
+        elif count > expected:
+            out[topic] = f'{count - expected} samples more than {expected} (another run?)'
+        elif not np.array_equal(found.t, grid):
+            out[topic] = 'stamps off the control updates (another run?)'
     return out
 
 
@@ -106,18 +123,20 @@ def dds_metrics(scenario: Scenario, outdir: str, composed: bool = False,
     from quad_control.simulation.scenario_runner import ScenarioRun
     from quad_msgs_util.analysis.bag_series import read_bag_series
     controller = vehicle_parameters.load_vehicle(scenario.controller_vehicle_file)
-    lost: dict[str, int] = {}
+    problems: dict[str, str] = {}
     for attempt in range(1, attempts + 1):
         target = outdir if attempt == 1 else f'{outdir}_attempt{attempt}'
         _clear_run(target)
         bag = ScenarioRun(scenario, target, lockstep=True, composed=composed).run()
         series = read_bag_series(bag)
-        lost = missing_samples(series, scenario)
-        if not lost:
+        problems = bag_problems(series, scenario)
+        if not problems:
             return scenario_metrics(series, scenario, controller), attempt
-    raise IncompleteBag(f'{outdir}: every one of {attempts} DDS runs lost samples in the '
-                        'bag (last: ' + ', '.join(f'{t} {n}' for t, n in lost.items())
-                        + ' missing); the recorder did not keep up')
+        sys.stderr.write(f'final check: {target}: the bag is not the whole run ('
+                         + '; '.join(f'{t}: {p}' for t, p in problems.items())
+                         + ')' + ('; flying it again\n' if attempt < attempts else '\n'))
+    raise IncompleteBag(f'{outdir}: none of {attempts} DDS runs gave a whole bag (last: '
+                        + '; '.join(f'{t}: {p}' for t, p in problems.items()) + ')')
 
 
 def final_check(scenario_file: str, outdir: str, composed: bool = False,
@@ -146,3 +165,14 @@ def final_check(scenario_file: str, outdir: str, composed: bool = False,
             'compared': len(rows), 'largest_value_gap': max(value_gaps, default=0.0),
             'largest_time_gap': max(time_gaps, default=0.0),
             'bag': os.path.join(outdir, 'bag'), 'dds_runs': runs}
+
+
+def checked(scenario_file: str, outdir: str, composed: bool = False,
+            predicted: Optional[Mapping[str, Any]] = None) -> dict[str, Any]:
+    """Return :func:`final_check`, or a failed check saying why when no bag was whole."""
+    try:
+        return final_check(scenario_file, outdir, composed, predicted=predicted)
+    except IncompleteBag as error:
+        return {'scenario': scenario_file, 'rows': [], 'ok': False, 'compared': 0,
+                'largest_value_gap': 0.0, 'largest_time_gap': 0.0, 'bag': None,
+                'dds_runs': ATTEMPTS, 'error': str(error)}

@@ -149,6 +149,8 @@ def report_markdown(study: Any, result: TuneResult, baseline: Mapping[str, Any],
             lines.append(f'| `{Path(c["scenario"]).name}` | {c["compared"]} | '
                          f'{c["largest_value_gap"]:.3g} | {c["largest_time_gap"]:.3g} s | '
                          f'{"equal" if c["ok"] else "DIFFERENT"} |')
+            if c.get('error'):
+                lines.append(f'  - {c["error"]}')
             bad = [r for r in c['rows'] if not r['ok']]
             lines += [f'  - `{r["metric"]}`: batched {_fmt(r["predicted"])}, DDS '
                       f'{_fmt(r["measured"])}' for r in bad[:10]]
