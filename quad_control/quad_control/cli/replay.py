@@ -258,6 +258,12 @@ def replay(args: Any, argv: Sequence[str], stream: Any) -> tuple[Any, dict]:
                  'answers': len(replayed), 'malformed_answers': replayer.malformed}
         executor.shutdown()
         node.destroy_node()
+    except Exception:
+        if rclpy.ok():
+            raise
+        # A Ctrl-C (or SIGTERM) shut the context down under a call in progress (rclpy's
+        # handler): an interruption, not an error.
+        raise KeyboardInterrupt from None
     finally:
         rclpy.try_shutdown()
     return compare_commands(stream.recorded, replayed, ROTOR_NAMES, args.tolerance), facts
@@ -280,7 +286,7 @@ def _finish(args: Any, report: Any, facts: dict) -> int:
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Entry point of ``ros2 run quad_control replay``."""
     argv = list(sys.argv if argv is None else argv)
-    step = 'starting'
+    step, args = 'starting', None
     try:
         from rclpy.executors import ExternalShutdownException
     except KeyboardInterrupt:
@@ -320,7 +326,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         print(f'replay: error: {error}', file=sys.stderr)
         return EXIT_NO_CONTROLLER
     except OSError as error:  # the JSON or figure path
-        print(f'replay: error: cannot write {error.filename}: {error.strerror}',
+        path = error.filename or (args and (args.json or args.figure))
+        print(f'replay: error: cannot write {path}: {error.strerror or error}',
               file=sys.stderr)
         return EXIT_INPUT
     except (KeyboardInterrupt, ExternalShutdownException):
