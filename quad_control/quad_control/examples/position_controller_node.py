@@ -294,21 +294,24 @@ class PositionControllerNode(Node):
         self._publish_diagnostics()
 
     # -- diagnostics ------------------------------------------------------------------
-    def _status(self) -> tuple[bytes, str]:
+    def _subscribers(self) -> dict[str, int]:
+        """Return how many readers each setpoint topic has matched (the controller's)."""
+        return {ATTITUDE_SETPOINT_QUATERNION: self.attitude_pub.get_subscription_count(),
+                THRUST_SETPOINT: self.thrust_pub.get_subscription_count()}
+
+    def _status(self, subscribers: dict[str, int]) -> tuple[bytes, str]:
         """Return the level and message of /diagnostics."""
         total = len(self.sequencer.waypoints)
+        missing = [name for name, count in subscribers.items() if not count]
+        if missing:
+            return (DiagnosticStatus.WARN, f'nobody subscribes to {", ".join(missing)}: is the '
+                    'controller running in this namespace?')
         if self.last_odom_wall is None:
             return DiagnosticStatus.WARN, f'no {topics.ODOM} yet (a free-flight plant sends it)'
         silent = time.monotonic() - self.last_odom_wall
         if silent > ODOM_TIMEOUT:
             return (DiagnosticStatus.WARN, f'no {topics.ODOM} for {silent:.1f} s: no setpoints '
                     'sent')
-        missing = [name for name, publisher in ((ATTITUDE_SETPOINT_QUATERNION, self.attitude_pub),
-                                                (THRUST_SETPOINT, self.thrust_pub))
-                   if not publisher.get_subscription_count()]
-        if missing:
-            return (DiagnosticStatus.WARN, f'nobody subscribes to {", ".join(missing)}: is the '
-                    'controller running in this namespace?')
         if self.sequencer.finished:
             return DiagnosticStatus.OK, f'all {total} waypoints reached: holding the last'
         w = self.sequencer.target
@@ -321,7 +324,8 @@ class PositionControllerNode(Node):
         status = DiagnosticStatus()
         status.name = f'{self.get_fully_qualified_name()}: position controller (example)'
         status.hardware_id = self.vehicle_name
-        status.level, status.message = self._status()
+        subscribers = self._subscribers()
+        status.level, status.message = self._status(subscribers)
         sequencer = self.sequencer
         values = {'waypoints': str(len(sequencer.waypoints)),
                   'waypoints_reached': str(len(sequencer.arrivals)),
@@ -336,6 +340,7 @@ class PositionControllerNode(Node):
         if self.last_command is not None:
             values['thrust_n'] = f'{self.last_command.thrust:.3f}'
         values.update({name: str(count) for name, count in self.counts.items()})
+        values.update({f'{name}_subscribers': str(count) for name, count in subscribers.items()})
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         array = DiagnosticArray()
         array.header.stamp = (time_from_nanoseconds(self.last_stamp_ns)
