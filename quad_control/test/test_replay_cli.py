@@ -73,7 +73,8 @@ def test_a_bag_without_imu_is_exit_2(capsys: pytest.CaptureFixture, tmp_path: Pa
 
 
 @pytest.mark.parametrize('option', [['--tolerance', '-1'], ['--step-timeout', '0'],
-                                    ['--wait', 'nan'], ['--max-steps', '0']])
+                                    ['--wait', 'nan'], ['--max-steps', '0'],
+                                    ['--figure', 'report.txt']])
 def test_bad_options_are_exit_2_one_line(capsys: pytest.CaptureFixture, tmp_path: Path,
                                          option: list[str]) -> None:
     code, _, err = run(capsys, str(tmp_path), *option)
@@ -102,9 +103,11 @@ def test_compare_with_a_difference_reports_and_exits_1_above_the_tolerance(
     data = json.loads(report.read_text())
     assert data['first_divergence']['step'] == 2 and data['tolerance_exceeded']
     assert data['difference']['velocity']['rotor_1']['max_abs'] == pytest.approx(0.25)
+    figure = tmp_path / 'difference.png'
     code, out, _ = run(capsys, str(recorded), '--compare-with', str(answers),
-                       '--tolerance', '0.3')
+                       '--tolerance', '0.3', '--figure', str(figure))
     assert code == 0 and out.endswith('within tolerance 0.3\n')
+    assert figure.read_bytes()[:4] == b'\x89PNG'
 
 
 def test_an_unwritable_report_path_is_exit_2(capsys: pytest.CaptureFixture,
