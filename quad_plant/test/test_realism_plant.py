@@ -191,6 +191,23 @@ def test_imu_delay_releases_the_undelayed_samples_later() -> None:
         (0.0, 1.7e-4 ** 2 / 0.002, 2.0e-3 ** 2 / 0.002))
 
 
+def test_plain_float_imu_is_the_numpy_one() -> None:
+    from quad_plant.realism.imu import ImuConfig, ImuNoise, ImuPipeline
+    from quad_plant.realism.orientation import OrientationConfig
+    config = ImuConfig(**NOISE, accelerometer_turn_on_bias_sigma=0.1)
+    numpy_model, fast = ImuNoise.single(config, 0.002, 4), ImuNoise.single(config, 0.002, 4)
+    for k in range(2500):  # more than a block of 1000
+        truth = ((0.001 * k, -0.2, 0.3), (0.0, 0.1, 9.81))
+        assert fast.sample_one_fast(*truth) == numpy_model.sample_one(*truth)
+    assert np.array_equal(fast.bias, numpy_model.bias)
+    mahony = OrientationConfig(estimator='mahony')
+    pipelines = [ImuPipeline.single(config, mahony, 0.001, 500.0, 4, 0, (0.0, 0.0, 0.0, 1.0))
+                 for _ in range(2)]
+    for k in range(0, 3000, 2):
+        args = (k, (0.01, 0.0, 0.0), (0.0, 0.0, 9.81), (0.0, 0.0, 0.0, 1.0))
+        assert pipelines[1].measure_one_fast(*args) == pipelines[0].measure_one(*args).vehicle(0)
+
+
 def test_same_seed_same_series_another_seed_another() -> None:
     def series(seed: int) -> list:
         config = realism(seed=seed, imu=NOISE, orientation={'estimator': 'mahony'},
@@ -225,6 +242,15 @@ def test_wind_is_a_torque_on_the_stand_and_a_push_in_free_flight() -> None:
     run(free, free.hover_voltage, 500)
     vx, vy, _vz = free.snapshot().velocity
     assert vx > 0.01 and abs(vy) < 1e-3 * vx  # pushed downwind (+x)
+    # the plant draws one vehicle's gusts 1000 steps at a time in plain floats: the same bits
+    from quad_plant.realism.streams import model_generators
+    from quad_plant.realism.wind import WindConfig, WindField
+    gusty = WindConfig(enabled=True, speed_20ft=8.0, direction=0.7)
+    block, stepped = (WindField(gusty, 0.001, model_generators(3, [0], 'wind'))
+                      for _ in range(2))
+    assert np.array_equal(block.series(3000)[:, 0], np.stack([stepped.step()[0]
+                                                              for _ in range(3000)]))
+    assert np.array_equal(block.step(), stepped.step())
     # the scalar drag the plant uses is RotorPy's model as realism/wind.py writes it
     params = DragParameters(body=(5e-3, 6e-3, 1e-2), rotor=(1.19e-4, 2.32e-4),
                             rotor_height=0.05, centre_of_pressure=(0.01, -0.02, 0.03))

@@ -158,6 +158,7 @@ class ImuNoise:
         turn_on = np.repeat([config.gyroscope_turn_on_bias_sigma,
                              config.accelerometer_turn_on_bias_sigma], 3)
         self.noisy = config.noisy
+        self._block: list[list[float]] = []  # prefetched draws of sample_one_fast, reversed
         if self.noisy and self.vehicles:
             self.bias = np.stack([g.standard_normal(6) for g in self._generators]) * turn_on
         else:
@@ -197,6 +198,30 @@ class ImuNoise:
         gyro, accel = self.sample([list(angular_velocity)], [list(specific_force)])
         g, a = (float(v) for v in gyro[0]), (float(v) for v in accel[0])
         return (next(g), next(g), next(g)), (next(a), next(a), next(a))
+
+    def sample_one_fast(self, angular_velocity: Sequence[float],
+                        specific_force: Sequence[float]) -> tuple[tuple[float, ...],
+                                                                  tuple[float, ...]]:
+        """
+        :meth:`sample_one` in plain floats, drawing 1000 samples' normals at a time.
+
+        The same numbers as :meth:`sample` bit for bit (the same operations in the same order,
+        and a generator's (k, 12) block is its next k draws of 12); the plant samples through
+        this. Do not mix it with :meth:`sample` on one model: the block is drawn ahead.
+        """
+        truth = [*angular_velocity, *specific_force]
+        if not self.noisy:
+            return tuple(truth[:3]), tuple(truth[3:])
+        if self.vehicles != 1:
+            raise ValueError(f'sample_one_fast: a model of one vehicle, not {self.vehicles}')
+        if not self._block:
+            self._block = self._generators[0].standard_normal((1000, 12)).tolist()[::-1]
+        draws = self._block.pop()
+        bias = self.bias[0].tolist()
+        white, walk = self.white_sigma.tolist(), self.walk_sigma.tolist()
+        measured = [(t + b) + s * n for t, b, s, n in zip(truth, bias, white, draws[:6])]
+        self.bias = np.array([[b + s * n for b, s, n in zip(bias, walk, draws[6:])]])
+        return tuple(measured[:3]), tuple(measured[3:])
 
     def series(self, samples: int, angular_velocity: Sequence[float] = (0.0, 0.0, 0.0),
                specific_force: Sequence[float] = (0.0, 0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
@@ -304,6 +329,28 @@ class ImuPipeline:
         """Scalar form of :meth:`measure` (arguments are 3- and 4-sequences)."""
         return self.measure(step, [list(angular_velocity)], [list(specific_force)],
                             [list(orientation)])
+
+    def measure_one_fast(self, step: int, angular_velocity: Sequence[float],
+                         specific_force: Sequence[float], orientation: Sequence[float]
+                         ) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
+        """
+        (rates, acceleration, orientation) of step ``step`` of one vehicle, in plain floats.
+
+        :meth:`measure_one` without the sample object and the delay line (the plant keeps its
+        own line of whole states): the same numbers, through :meth:`ImuNoise.sample_one_fast`.
+        """
+        if self._last_step is not None and step <= self._last_step:
+            raise ValueError(f'step = {step}: must be > the previous sample step '
+                             f'{self._last_step}')
+        gyro, accel = self.noise.sample_one_fast(angular_velocity, specific_force)
+        if self.estimator is not None:
+            dt = 0.0 if self._last_step is None else (step - self._last_step) * self.physics_step
+            q = self.estimator.update([list(gyro)], [list(accel)], dt)[0]
+            estimate = (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
+        else:
+            estimate = tuple(orientation)
+        self._last_step = step
+        return gyro, accel, estimate
 
     def due(self, step: int) -> list[ImuSample]:
         """Return the samples whose transport delay has elapsed at ``step``, oldest first."""

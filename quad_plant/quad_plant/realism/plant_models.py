@@ -199,10 +199,8 @@ class PlantRealism:
     def measure(self, step: int, truth: 'PlantState') -> None:
         """Take the IMU sample of ``step`` from the true state; it leaves the delay line later."""
         assert self.imu is not None and self.states is not None
-        sample = self.imu.measure_one(step, truth.angular_velocity, truth.specific_force,
-                                      truth.orientation)
-        self.imu.due(step + self.imu.delay_steps)  # the pipeline's own line: kept empty
-        rates, acceleration, orientation = sample.vehicle(0)
+        rates, acceleration, orientation = self.imu.measure_one_fast(
+            step, truth.angular_velocity, truth.specific_force, truth.orientation)
         self.states.push(step, replace(truth, orientation=orientation,  # type: ignore[arg-type]
                                        angular_velocity=rates, specific_force=acceleration))
 

@@ -262,12 +262,50 @@ class WindField:
         if not self.turbulent:
             out[:] = self.velocity
             return out
+        if self.vehicles == 1:
+            out[:, 0, :] = self._series_one(steps)
+            return out
         blocks = np.stack([g.standard_normal((steps, DRAWS_PER_STEP))
                            for g in self._generators], axis=1)
         for k in range(steps):
             self._advance(blocks[k])
             out[k] = self.velocity
         return out
+
+    def _series_one(self, steps: int) -> np.ndarray:
+        """
+        :meth:`series` of one vehicle in plain floats: the same operations in the same order.
+
+        numpy on arrays of one costs a microsecond per operation; the plant draws its wind
+        1000 steps at a time through this (a test checks it equals :meth:`step`, bit for bit).
+        """
+        draws = self._generators[0].standard_normal((steps, DRAWS_PER_STEP)).tolist()
+        phi, noise_u = self._phi_u, self._noise_u
+        v, w = self._v, self._w
+        (v00, _), (v10, v11) = v.step_factor.tolist()
+        (w00, _), (w10, w11) = w.step_factor.tolist()
+        (vt00, _), (vt10, vt11) = v.transition.tolist()
+        (wt00, _), (wt10, wt11) = w.transition.tolist()
+        vo0, vo1 = v.output.tolist()
+        wo0, wo1 = w.output.tolist()
+        mean = self.mean.tolist()
+        axes = self.axes.tolist()
+        a0, a1, a2 = ([row[j] for row in axes] for j in range(3))
+        u = float(self._u[0])
+        xv1, xv2 = self._xv[0].tolist()
+        xw1, xw2 = self._xw[0].tolist()
+        out = []
+        for n0, n1, n2, n3, n4 in draws:
+            u = phi * u + noise_u * n0
+            xv1, xv2 = vt00 * xv1 + v00 * n1, vt10 * xv1 + vt11 * xv2 + (v10 * n1 + v11 * n2)
+            xw1, xw2 = wt00 * xw1 + w00 * n3, wt10 * xw1 + wt11 * xw2 + (w10 * n3 + w11 * n4)
+            g0, g1, g2 = u, vo0 * xv1 + vo1 * xv2, wo0 * xw1 + wo1 * xw2
+            out.append([mean[i] + g0 * a0[i] + g1 * a1[i] + g2 * a2[i] for i in range(3)])
+        self._u = np.array([u])
+        self._xv = np.array([[xv1, xv2]])
+        self._xw = np.array([[xw1, xw2]])
+        self.gust = self._gust_components()
+        return np.array(out)
 
 
 @dataclass(frozen=True)
