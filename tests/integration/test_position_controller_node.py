@@ -184,3 +184,14 @@ def test_run_time_changes_are_refused_with_a_reason_or_applied(ros_domain_id):
         assert [w.x for w in node.sequencer.waypoints] == [5.0, 6.0]
         assert node.sequencer.index == 0
         assert node.log.find('new waypoints: 2, flying to the first', 'info')
+
+
+def test_help_says_what_it_sends_and_lists_every_parameter(capsys):
+    from quad_control.examples.position_controller_node import main
+    from quad_control.examples.position_parameters import POSITION_PARAMETERS
+    assert main(['--help']) == 0
+    text = capsys.readouterr().out
+    assert text.startswith('usage: example_position_controller')
+    assert 'attitude_setpoint_quaternion and thrust_setpoint' in text
+    for spec in POSITION_PARAMETERS:
+        assert f'\n  {spec.name} (default ' in text, spec.name

@@ -28,6 +28,7 @@ its reason at run time (the old value kept).
 from __future__ import annotations
 
 import math
+import sys
 import time
 from typing import Any, Optional
 
@@ -60,6 +61,14 @@ WAYPOINT_REACHED = 'waypoint_reached'
 ARRIVALS_KEPT = 100
 LOG_THROTTLE = 2.0  # s between two log lines about the same kind of bad input
 ODOM_TIMEOUT = 1.0  # s (wall) without odom before /diagnostics says WARN
+USAGE = """usage: example_position_controller [--ros-args -p "waypoints:=[x, y, z, yaw, ...]" ...]
+
+An example of a stack built on ours: flies the free-flight vehicle through waypoints by
+sending attitude_setpoint_quaternion and thrust_setpoint to controller_node (same namespace);
+reads odom (plant_node -p mode:=free_flight). Arrivals: log, waypoint_reached, /diagnostics.
+
+parameters:
+"""
 
 
 Triple = tuple[float, ...]
@@ -358,8 +367,21 @@ def make_position_controller(**node_options: Any) -> PositionControllerNode:
         raise ValueError(f'parameter vehicle_file: {str(error)[:200]}') from None
 
 
+def usage() -> str:
+    """Return the --help text: what the example reads and sends, and its parameters."""
+    lines = [f'  {spec.name} (default {spec.default!r}{", read-only" if spec.read_only else ""})'
+             f': {spec.description}{f" [{spec.unit}]" if spec.unit else ""}'
+             for spec in POSITION_PARAMETERS]
+    return USAGE + '\n'.join(lines)
+
+
 def main(args: Optional[list] = None) -> int:
     """Entry point of ``ros2 run quad_control example_position_controller``."""
+    argv = sys.argv[1:] if args is None else list(args)
+    own = argv[:argv.index('--ros-args')] if '--ros-args' in argv else argv
+    if '--help' in own or '-h' in own:
+        print(usage())
+        return 0
     return run_node(make_position_controller, args)
 
 

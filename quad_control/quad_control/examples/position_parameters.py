@@ -53,11 +53,11 @@ POSITION_PARAMETERS = (
     ParameterSpec('control_rate', 50.0, 'outer-loop rate, in the time of the odom stamps '
                   '(simulated time in lockstep)', read_only=True, minimum=1.0, maximum=1000.0,
                   unit='Hz'),
-    ParameterSpec('arrival_radius', 0.05, 'a waypoint is reached within this distance...',
+    ParameterSpec('arrival_radius', 0.05, 'arrival: within this distance of the waypoint',
                   minimum=0.001, maximum=100.0, unit='m'),
-    ParameterSpec('arrival_speed', 0.1, '...slower than this...', minimum=0.001,
+    ParameterSpec('arrival_speed', 0.1, 'arrival: and slower than this', minimum=0.001,
                   maximum=100.0, unit='m/s'),
-    ParameterSpec('dwell', 0.5, '...without a break for this long', minimum=0.0,
+    ParameterSpec('dwell', 0.5, 'arrival: both for this long without a break', minimum=0.0,
                   maximum=600.0, unit='s'),
     *GAIN_PARAMETERS,
     ParameterSpec('thrust_min_fraction', 0.3, 'least thrust asked for, as a fraction of the '
