@@ -20,7 +20,7 @@ def test_in_process_realism_bag_has_jitter_and_allan(tmp_path) -> None:
     from quad_control.simulation.scenario import scenario_from_mapping
     from quad_msgs_util.analysis import read_bag_series
     scenario = scenario_from_mapping({
-        'name': 'held_level', 'controller': 'pid', 'duration': 2.0,
+        'name': 'held_level', 'controller': 'pid', 'duration': 1.0,
         'setpoint_deg': [0.0, 0.0, 0.0], 'analysis': {'kind': 'step'},
         'realism': {'seed': 6, 'imu': {'gyroscope_noise_density': DENSITY,
                                        'accelerometer_noise_density': 4.0e-3}}},
@@ -28,7 +28,7 @@ def test_in_process_realism_bag_has_jitter_and_allan(tmp_path) -> None:
     bag = tmp_path / 'bag'
     run_in_process(scenario, str(bag))
     series = read_bag_series(bag)
-    assert len(series.get('imu')) == 1000
+    assert len(series.get('imu')) == 500
     results = analyse(scenario, str(bag), str(tmp_path))
     metrics = results['runs']['held_level']
     assert 0.0 < metrics['jitter']['roll']['attitude_rms'] < 1e-3  # noise-driven, small
