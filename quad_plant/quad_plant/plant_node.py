@@ -59,11 +59,13 @@ from quad_msgs_util.vehicle_parameters import default_vehicle_file, load_vehicle
 from quad_plant.disturbance import DisturbanceSchedule, TorquePulse
 from quad_plant.plant_parameters import (check_value, CHECKED, PLANT_PARAMETERS,
                                          REALISM_PARAMETERS, SPECS)
+from quad_plant.plant_visualization import PlantVisualization, VisualizationOptions
 from quad_plant.realism import RealismConfigError
 from quad_plant.realism.parameters import realism_from_parameters
 from quad_plant.simulation import PlantState, Simulation
 from quad_plant.supervisor import (cap_text, CommandDecision, PlantSupervisor,
                                    SupervisorSettings)
+from quad_plant.vehicle_frames import frame_prefix
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -125,8 +127,16 @@ class PlantNode(Node):
         self.next_progress_ns = self.max_sim_time_ns // 10
         self.exit_when_done = get('exit_when_done').value
         self.min_subscribers = get('min_subscribers').value
-        self.frame_id = get('frame_id').value
-        self.world_frame_id = get('world_frame_id').value
+        # TF, robot model, joint states, pose and markers (quad_plant.plant_visualization).
+        # Frames carry the vehicle's prefix (namespace /v0 -> v0/base_link), and so do the
+        # imu/attitude/odom headers, so that every message names a frame of the TF tree.
+        # A bad frame_prefix is a one-line ValueError (exit 2, like any bad parameter).
+        self.visualization = PlantVisualization(
+            self, self.vehicle, mode, frame_prefix(get('frame_prefix').value,
+                                                   self.get_namespace()),
+            VisualizationOptions.from_parameters(get))
+        self.frame_id = self.visualization.frames.body
+        self.world_frame_id = self.visualization.frames.world
         self.hardware_id = cap_text(self.vehicle.name, 64)
         self.supervisor = PlantSupervisor(
             self.time_mode, topics.ROTOR_NAMES, self.vehicle.motor.voltage_min,
@@ -239,6 +249,13 @@ class PlantNode(Node):
                                                              snapshot.voltages))
         if self.odom_pub is not None and self.odom_pub.get_subscription_count():
             self.odom_pub.publish(self._odometry(stamp, snapshot))
+        # The true vehicle (with realism, `snapshot` is the measured, delayed state). It runs
+        # for every state published: it integrates the rotor angles.
+        if self.realism is None:
+            self.visualization.publish(stamp_ns, snapshot)
+        else:
+            self.visualization.publish(self.sim.time_ns if self.lockstep else stamp_ns,
+                                       self.sim.snapshot())
 
     def _odometry(self, stamp, snapshot) -> Odometry:  # noqa: ANN001 - Time, PlantState
         """Pose in the world frame (ENU), twist in the body frame (FLU, REP-105)."""

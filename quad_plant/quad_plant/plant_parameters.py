@@ -17,6 +17,7 @@ from quad_msgs_util.parameter_table import (by_name, check_value,  # noqa: F401 
 from quad_plant.realism.parameters import REALISM_PARAMETERS
 from quad_plant.simulation import MODES
 from quad_plant.supervisor import FAILSAFES, SOURCE_POLICIES, TIME_MODES
+from quad_plant.visualization_parameters import VISUALIZATION_PARAMETERS
 
 PLANT_PARAMETERS = (
     ParameterSpec('vehicle_file', '', 'vehicle YAML; empty = share/quad_msgs_util/config/os4.yaml',
@@ -61,6 +62,7 @@ PLANT_PARAMETERS = (
                   read_only=True, length=3),
     # realism.* (quad_plant.realism.parameters): sensor, power, fault and wind models, all off
     *REALISM_PARAMETERS,
+    *VISUALIZATION_PARAMETERS,
 )
 #: Parameters rclpy declares itself on every node; their overrides are checked all the same.
 RCLPY_PARAMETERS = (
