@@ -4,8 +4,9 @@ The controller needs no simulator (issue 11, section 5): quad_plant absent, it s
 A user who flies our controller on a real vehicle, or in a stack with another simulator, must
 not need our plant. Three checks:
 
-- statically, no module of quad_control imports quad_plant except quad_control.simulation and
-  the two CLIs that drive it (cli.run_scenario, cli.certify);
+- statically, no module of quad_control imports quad_plant except quad_control.simulation,
+  quad_control.study (tuning and Monte Carlo studies fly the simulator) and the two CLIs that
+  drive the simulation (cli.run_scenario, cli.certify);
 - in a Python where importing quad_plant raises ImportError, every other module of
   quad_control imports and each law computes finite motor voltages;
 - ``controller_node`` started that way answers an imu with a motor_command and stops on SIGINT.
@@ -26,8 +27,8 @@ from sensor_msgs.msg import Imu, JointState
 REPO = Path(__file__).resolve().parents[2]
 PACKAGE = REPO / 'quad_control' / 'quad_control'
 #: The modules allowed to import quad_plant: they run plant and controller together.
-SIMULATOR_USERS = ('quad_control.simulation', 'quad_control.cli.run_scenario',
-                   'quad_control.cli.certify')
+SIMULATOR_USERS = ('quad_control.simulation', 'quad_control.study',
+                   'quad_control.cli.run_scenario', 'quad_control.cli.certify')
 
 #: Run first in the child Python: importing quad_plant (or any submodule) raises ImportError.
 BLOCK_PLANT = """
