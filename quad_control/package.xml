@@ -3,7 +3,7 @@
 <package format="3">
   <name>quad_control</name>
   <version>0.1.0</version>
-  <description>Attitude control: Lyapunov law, Mamdani fuzzy engine, fuzzy-Lyapunov law, mixer, references and trajectories; controller node and setpoint/trajectory CLIs.</description>
+  <description>Attitude control: the Lyapunov and fuzzy-Lyapunov laws of the paper, PID, LQR and geometric laws, the Mamdani fuzzy engine, mixer, references and setpoint interfaces, the controller node; the batched controller, in-process and scenario runs, tuning and Monte Carlo studies, replay, and the setpoint, trajectory, run_scenario, certify and fuzzy_convert tools.</description>
   <maintainer email="quad-attitude-maintainers@users.noreply.github.com">Quad Attitude Maintainers</maintainer>
   <license file="LICENSE">Apache-2.0</license>
   <!-- only quad_control.simulation (in-process runs, scenarios) and the run_scenario and certify

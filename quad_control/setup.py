@@ -29,7 +29,7 @@ setup(
     zip_safe=True,
     maintainer='Quad Attitude Maintainers',
     maintainer_email='quad-attitude-maintainers@users.noreply.github.com',
-    description='Quadrotor attitude control: Lyapunov and fuzzy-Lyapunov laws',
+    description='Quadrotor attitude control: five laws, controller node, studies and tools',
     license='Apache-2.0',
     extras_require={'test': ['pytest']},
     entry_points={

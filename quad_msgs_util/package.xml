@@ -3,7 +3,7 @@
 <package format="3">
   <name>quad_msgs_util</name>
   <version>0.1.0</version>
-  <description>Message conversions, topic/QoS table, bag recorder, bag analysis (metrics, figures, report), scenarios and the scenario runner.</description>
+  <description>What plant and controller share: the vehicle model (vehicle files, propeller and motor models), attitude math, the safe YAML reader, the interface and parameter tables; the ROS runtime (node start/stop, executor, CDR codec, QoS), the rosbag2 writer and recorder, bag analysis, and the record and analyze tools.</description>
   <maintainer email="quad-attitude-maintainers@users.noreply.github.com">Quad Attitude Maintainers</maintainer>
   <license file="LICENSE">Apache-2.0</license>
 

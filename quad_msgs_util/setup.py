@@ -27,7 +27,7 @@ setup(
     zip_safe=True,
     maintainer='Quad Attitude Maintainers',
     maintainer_email='quad-attitude-maintainers@users.noreply.github.com',
-    description='Quadrotor message utilities, bags, analysis and scenarios',
+    description='Shared vehicle model, interface tables, ROS runtime, bags and analysis',
     license='Apache-2.0',
     extras_require={'test': ['pytest']},
     entry_points={

@@ -3,7 +3,7 @@
 <package format="3">
   <name>quad_plant</name>
   <version>0.1.0</version>
-  <description>Quadrotor plant: vehicle parameters, BEMT aerodynamics, motor model, rigid-body attitude dynamics, RK4 integration, the Simulation loop and the plant node.</description>
+  <description>Quadrotor plant: rigid-body dynamics (quaternion or Euler attitude), RK4, the Simulation loop, supervision, realism models (IMU, battery, faults, wind), the batched plant, TF and robot model, lockstep coordination; plant_node and lockstep_coordinator. The vehicle model it shares with the controller is in quad_msgs_util.</description>
   <maintainer email="quad-attitude-maintainers@users.noreply.github.com">Quad Attitude Maintainers</maintainer>
   <license file="LICENSE">Apache-2.0</license>
   <exec_depend>quad_msgs_util</exec_depend>

@@ -26,7 +26,7 @@ setup(
     zip_safe=True,
     maintainer='Quad Attitude Maintainers',
     maintainer_email='quad-attitude-maintainers@users.noreply.github.com',
-    description='Quadrotor plant: aerodynamics, motors, rigid body, simulation',
+    description='Quadrotor plant: rigid body, RK4, simulation loop, supervision, realism models',
     license='Apache-2.0',
     extras_require={'test': ['pytest']},
     entry_points={

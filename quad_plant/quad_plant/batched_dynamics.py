@@ -116,7 +116,7 @@ def euler_from_quaternions(quaternion: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 class BatchedInflow:
     """
-    aerodynamics.rotor_factors for N vehicles: BET + Glauert momentum theory by Newton.
+    propeller_model.rotor_factors for N vehicles: BET + Glauert momentum theory by Newton.
 
     Each vehicle iterates until its own step is below 1e-15 (the scalar loop's break), at
     most 50 times; below a tip speed of MIN_TIP_SPEED the hover coefficients are used.

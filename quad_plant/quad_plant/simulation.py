@@ -10,7 +10,7 @@ The attitude is integrated as a unit quaternion by default (``attitude_model``
 pitch +-90 degrees; the Euler angles are outputs. 'euler' integrates ZYX Euler
 angles as the first releases did (singular at pitch +-90 degrees, initial pitch
 limited to +-89 degrees); both agree with a DOP853 reference to 1e-11 rad
-(tests/test_dynamics.py).
+(quad_plant/test/test_dynamics.py).
 """
 
 from __future__ import annotations

@@ -13,7 +13,7 @@ duplicated.
 Two scenarios: a held setpoint (roll 0.35 rad), bit-identical (max difference 0), also with
 both nodes composed in one ``attitude_sim`` process; and the paper
 trajectory sent by the ``trajectory`` executable (``--preset paper --duration 5``): 3e-15 against
-the trajectory as trajectory_cli.build_trajectory builds it (time_from_start travels as integer
+the trajectory as quad_control.cli.trajectory.build_trajectory builds it (time_from_start travels as integer
 nanoseconds, which moves some sample times by one ulp), and bit-identical against the
 trajectory as the controller decodes it from the message.
 """
@@ -202,7 +202,7 @@ def test_lockstep_trajectory_matches_in_process(launcher: Launcher, probe: Probe
             spin=probe.spin_once, hint=f'{CLI_LOST}\n{cli.describe()}')
 
     dds = run_lockstep(launcher, probe, install_exe, send)
-    # The trajectory the CLI sent, built as trajectory_cli.build_trajectory builds it; stamp 0
+    # The trajectory the CLI sent, built as cli.trajectory.build_trajectory builds it; stamp 0
     # means "start on receipt", i.e. at the first state the controller answers: t = 0.
     trajectory = build_trajectory(parse_arguments(argv))
     local = run_in_process(lambda references: references.set_trajectory(trajectory, 0.0))

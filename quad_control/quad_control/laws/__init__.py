@@ -1,1 +1,1 @@
-"""Laws beyond the paper's two: cascaded PID, LQR, geometric SO(3), with parameter tables."""
+"""The attitude laws: the paper's Lyapunov and fuzzy-Lyapunov laws, PID, LQR, geometric SO(3)."""

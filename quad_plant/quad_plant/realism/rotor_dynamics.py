@@ -13,7 +13,7 @@ attitude model only. It is the same seed Eq. (1)-(2) with, for rotor i,
 
 and, in free flight, a body-frame force ``F`` (drag) added to the thrust before it is turned
 into the world frame. With every factor one and no force it equals the healthy derivative
-(tests/test_realism_plant.py checks it to rounding).
+(quad_plant/test/test_realism_plant.py checks it to rounding).
 """
 
 from __future__ import annotations
