@@ -10,6 +10,7 @@ battery and a fault at t = 0.01 s:
   measurement time, released (and awaited) 2 ms later; ``/clock`` says the simulated time;
 - ``battery`` (sensor_msgs/BatteryState) is published, its voltage sagging under the load;
 - the fault's start is logged and reaches /diagnostics at once (WARN while it is active);
+- a bag of what it published reads back with the battery's sag and the fault's start;
 - in realtime every sample that left the delay line is published, covariances filled;
 - a bad realism parameter is a one-line error naming it.
 """
@@ -110,6 +111,34 @@ def test_lockstep_plant_with_realism(ros_domain_id: int) -> None:
         assert float(values['battery_voltage']) == pytest.approx(
             node.sim.realism.battery_fields().voltage, abs=1e-3)
         assert values['fault_events'] == '1' and values['realism'] == 'imu, battery, faults'
+
+
+def test_the_bag_of_a_realism_plant_shows_battery_and_fault(
+        ros_domain_id: int, tmp_path: Any) -> None:
+    """What the plant published, as a recorder writes it, analysed: battery and fault events."""
+    from quad_msgs_util.analysis import analyze_bag
+    from quad_msgs_util.bag.bag_writer import BagWriter, offered_qos
+    from rclpy.serialization import serialize_message
+    with plant(ros_domain_id, time_mode='lockstep', min_subscribers=0, **REALISM) as node:
+        node._lockstep_watchdog()
+        for k in range(60):
+            node._on_command_raw(command_bytes(k * 2_000_000, 8.0))
+        node._publish_diagnostics()
+        published = list(node.captured)
+    bag = tmp_path / 'bag'
+    with BagWriter(bag) as writer:
+        topics = {}
+        for topic, message in published:
+            if topic not in topics:
+                msgtype = type(message).__module__.split('.')[0] + '/msg/' + type(message).__name__
+                topics[topic] = writer.add_topic(topic, msgtype, [offered_qos()])
+            stamp = message.header.stamp if hasattr(message, 'header') else message.clock
+            writer.write(topics[topic], stamp.sec * NS + stamp.nanosec, serialize_message(message))
+    metrics = analyze_bag(bag, mode='step')
+    assert metrics['battery']['min_voltage'] < 12.2 and metrics['battery']['final_percentage'] < 1
+    assert metrics['battery']['limited_steps'] == 0
+    assert metrics['fault_events'] == ['fault 0 start at t=0.010 s: motor 2 efficiency torque '
+                                       'x0.8']
 
 
 def test_realtime_plant_publishes_the_measured_states(ros_domain_id: int) -> None:

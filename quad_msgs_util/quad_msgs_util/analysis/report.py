@@ -195,6 +195,15 @@ def analyze_series(
                           'final_voltage': float(battery['voltage'][-1]),
                           'final_percentage': float(battery['percentage'][-1]),
                           'peak_current': float(np.nanmax(-battery['current']))}
+    # The realism plant's /diagnostics: steps the pack capped a motor, fault starts and ends.
+    plant = [st['values'] for s in bag.diagnostics for st in s.statuses
+             if 'battery_limited_steps' in st['values'] or 'last_fault_event' in st['values']]
+    limited = [v['battery_limited_steps'] for v in plant if 'battery_limited_steps' in v]
+    if limited and str(limited[-1]).isdigit():
+        out.setdefault('battery', {})['limited_steps'] = int(limited[-1])
+    events = [v['last_fault_event'] for v in plant if v.get('last_fault_event')]
+    if events:
+        out['fault_events'] = list(dict.fromkeys(events))
     lv, lr = bag.get('lyapunov'), bag.get('lyapunov_rate')
     if lv is not None or lr is not None:
         for j, axis in enumerate(AXES):
@@ -273,6 +282,7 @@ def render_markdown(
         if m['missing_topics']:
             notes.append(f'- {label}: topics not in the bag: {", ".join(m["missing_topics"])}')
         notes.extend(f'- {label}: {w}' for w in m['warnings'])
+        notes.extend(f'- {label}: {event}' for event in m.get('fault_events', []))
     if notes:
         lines += ['## Notes', '', *notes, '']
     figs = results.get('figures', {})
