@@ -7,6 +7,7 @@ import math
 
 import pytest
 from quad_msgs_util.analysis.replay_comparison import (Command, compare_commands,
+                                                       compare_references,
                                                        write_difference_figure)
 
 ROTORS = ('rotor_1', 'rotor_2', 'rotor_3', 'rotor_4')
@@ -137,3 +138,17 @@ def test_the_figure_is_written(tmp_path) -> None:
     path = tmp_path / 'difference.png'
     write_difference_figure(report, str(path))
     assert path.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+
+
+def test_the_reference_check_tells_an_input_problem_from_a_law_change() -> None:
+    recorded = {k * PERIOD_NS: (0.2 if k else 0.0, 0.0, 0.0) for k in range(5)}
+    same = compare_references(recorded, dict(recorded))
+    assert (same.compared, same.differing, same.first_step, same.summary()) == (5, 0, None, '')
+    late = dict(recorded)
+    late[PERIOD_NS] = (0.0, 0.0, 0.0)  # the setpoint taken one step late
+    del late[4 * PERIOD_NS]  # not received: not compared
+    check = compare_references(recorded, late)
+    assert (check.compared, check.differing, check.first_step) == (4, 1, 1)
+    assert check.as_dict()['first_differing_stamp_s'] == 0.002
+    assert check.summary() == ('the reference differs from the recorded one at 1 steps from '
+                               'step 1: the inputs were not replayed as recorded')

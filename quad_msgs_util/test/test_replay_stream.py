@@ -16,20 +16,24 @@ ROTORS = ('rotor_1', 'rotor_2', 'rotor_3', 'rotor_4')
 PERIOD_NS = 2_000_000
 TYPES = {'imu': 'sensor_msgs/msg/Imu', 'motor_command': 'sensor_msgs/msg/JointState',
          'attitude_setpoint': 'geometry_msgs/msg/Vector3Stamped',
-         'attitude_trajectory': 'trajectory_msgs/msg/JointTrajectory'}
+         'attitude_trajectory': 'trajectory_msgs/msg/JointTrajectory',
+         'attitude_reference': 'geometry_msgs/msg/Vector3Stamped'}
+INPUTS_AND_STATES = ('imu', 'motor_command', 'attitude_setpoint', 'attitude_trajectory')
 TS = jazzy_typestore()
 
 
-def setpoint_bytes(roll: float) -> bytes:
-    """Return a serialized Vector3Stamped setpoint (zero stamp, as the setpoint CLI sends)."""
+def setpoint_bytes(roll: float, stamp_ns: int = 0) -> bytes:
+    """Return a serialized Vector3Stamped (zero stamp: a setpoint as the setpoint CLI sends)."""
     T = TS.types
     message = T['geometry_msgs/msg/Vector3Stamped'](
-        T['std_msgs/msg/Header'](T['builtin_interfaces/msg/Time'](0, 0), ''),
+        T['std_msgs/msg/Header'](T['builtin_interfaces/msg/Time'](stamp_ns // 10 ** 9,
+                                                                  stamp_ns % 10 ** 9), ''),
         T['geometry_msgs/msg/Vector3'](roll, 0.0, 0.0))
     return bytes(TS.serialize_cdr(message, 'geometry_msgs/msg/Vector3Stamped'))
 
 
-def write_bag(path: Path, steps: int = 5, namespace: str = '', topics: tuple = TYPES,
+def write_bag(path: Path, steps: int = 5, namespace: str = '',
+              topics: tuple = INPUTS_AND_STATES,
               names: tuple = ROTORS, setpoints: dict | None = None) -> Path:
     """
     Write a lockstep-like bag: imu k and its command at k * 2 ms.
@@ -53,6 +57,8 @@ def write_bag(path: Path, steps: int = 5, namespace: str = '', topics: tuple = T
             writer.write(f'{namespace}/motor_command', t,
                          command.encode(t, [100.0 * (j + 1) + k for j in range(4)],
                                         [1.0 * (j + 1) for j in range(4)]))
+        if 'attitude_reference' in topics:
+            writer.write(f'{namespace}/attitude_reference', t, setpoint_bytes(0.01 * k, t))
     writer.close()
     return path
 
@@ -68,6 +74,13 @@ def test_inputs_go_before_the_imu_they_preceded_in_the_recording(tmp_path: Path)
     assert [c.stamp_ns for c in stream.recorded] == [k * PERIOD_NS for k in range(5)]
     assert stream.recorded[2].velocity == (102.0, 202.0, 302.0, 402.0)
     assert stream.recorded[2].effort == (1.0, 2.0, 3.0, 4.0)
+    assert stream.references == {}  # none recorded
+
+
+def test_the_recorded_reference_is_read_by_stamp(tmp_path: Path) -> None:
+    path = write_bag(tmp_path / 'bag', topics=(*INPUTS_AND_STATES, 'attitude_reference'))
+    stream = read_replay_stream(path, max_steps=3)
+    assert stream.references == {k * PERIOD_NS: (0.01 * k, 0.0, 0.0) for k in range(3)}
 
 
 def test_commands_are_read_in_rotor_order_by_name(tmp_path: Path) -> None:

@@ -10,7 +10,8 @@ installed ``replay`` plays the bag against each:
 * same parameters: every one of the 500 motor commands identical bit for bit, exit 0;
 * k1 0.05 -> 0.07 with tolerance 0: exit 1; the first divergent step is step 1, the first
   after the setpoint is in (k1 damps the roll rate, which is exactly 0 at step 0 from rest),
-  and every later step differs.
+  and every later step differs, while the reference it tracks is the recorded one at every
+  step compared (the inputs were replayed as recorded: the difference is the law's).
 
 And the failures: no controller in the namespace, or no answer to a step the recording has
 one for (the controller refuses that imu), is one line and exit 3; SIGINT while it waits is one
@@ -37,15 +38,14 @@ SCENARIO = {'name': 'replay_roll_step', 'description': 'roll step for the replay
 REPLAY_TIMEOUT = 120.0
 
 
-def record(tmp_path: Path, ros_env: dict[str, str], monkeypatch: pytest.MonkeyPatch) -> Any:
-    """Record the scenario in lockstep over DDS; return (scenario, bag path)."""
-    from quad_control.simulation.scenario import scenario_from_mapping
+def record(scenario: Any, tmp_path: Path, ros_env: dict[str, str],
+           monkeypatch: pytest.MonkeyPatch) -> str:
+    """Record ``scenario`` in lockstep over DDS (the runner's processes); return the bag."""
     from quad_control.simulation.scenario_runner import ScenarioRun
 
     for name in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE'):
         monkeypatch.setenv(name, ros_env[name])
-    scenario = scenario_from_mapping(dict(SCENARIO), 'replay test')
-    return scenario, ScenarioRun(scenario, str(tmp_path / 'run')).run()
+    return ScenarioRun(scenario, str(tmp_path / 'run')).run()
 
 
 def controller_args(scenario: Any, namespace: str, **changes: object) -> list[str]:
@@ -64,11 +64,17 @@ def assert_clean(process: Any) -> None:
 def test_replay_is_identical_on_our_recording_and_reports_a_changed_gain(
         launcher: Any, install_exe: Any, ros_env: dict[str, str], tmp_path: Path,
         monkeypatch: pytest.MonkeyPatch) -> None:
-    scenario, bag = record(tmp_path, ros_env, monkeypatch)
+    from quad_control.simulation.scenario import scenario_from_mapping
+
+    scenario = scenario_from_mapping(dict(SCENARIO), 'replay test')
+    # The controllers under test start while the run is recorded (they take seconds). In
+    # their own namespaces they see none of its topics but the absolute /clock, which only
+    # sets their clock: their answers follow the stamps.
     controller = install_exe('quad_control', 'controller_node')
     same = launcher.start('same', [controller, *controller_args(scenario, '/same')])
     changed = launcher.start('changed', [controller, *controller_args(scenario, '/changed',
                                                                       k1=0.07)])
+    bag = record(scenario, tmp_path, ros_env, monkeypatch)
     for process in (same, changed):
         process.wait_for_line('controller lyapunov', 60.0)
     replay = install_exe('quad_control', 'replay')
@@ -88,10 +94,15 @@ def test_replay_is_identical_on_our_recording_and_reports_a_changed_gain(
     assert result['identical'] and result['identical_steps'] == STEPS
     assert result['steps'] == STEPS and result['inputs'] == 1  # the setpoint, before step 0
     assert result['controller_parameters']['k1'] == '0.05'
+    assert result['reference']['differing_steps'] == 0, result['reference']
+    assert result['reference']['compared_steps'] > STEPS // 2, result['reference']
 
     assert codes['changed'] == 1, runs['changed'].describe()
     result = json.loads(reports['changed'].read_text())
     assert result['controller_parameters']['k1'] == '0.07'
+    # the reference the changed controller tracked is the recorded one: the inputs were
+    # replayed as recorded, so the differences are the law's
+    assert result['reference']['differing_steps'] == 0, result['reference']
     assert result['tolerance_exceeded'] and not result['identical']
     assert result['compared_steps'] == STEPS and result['missing_steps'] == 0
     assert result['first_divergence']['step'] == 1, result['first_divergence']

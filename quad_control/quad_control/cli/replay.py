@@ -31,7 +31,7 @@ import time
 from typing import Any, Optional, Sequence
 
 from quad_msgs_util.cli.parser import OneLineErrorParser
-from quad_msgs_util.interface import IMU, MOTOR_COMMAND, ROTOR_NAMES
+from quad_msgs_util.interface import ATTITUDE_REFERENCE, IMU, MOTOR_COMMAND, ROTOR_NAMES
 
 # The bag reader, the comparison (numpy, rosbags; matplotlib through quad_msgs_util.analysis)
 # and rclpy are imported inside main(): a Ctrl-C during those seconds of imports is then a
@@ -113,6 +113,7 @@ class Replayer:
                  step_timeout: float) -> None:
         from quad_msgs_util.ros.qos_profiles import command_qos, state_qos
         from rcl_interfaces.srv import GetParameters
+        from geometry_msgs.msg import Vector3Stamped
         from sensor_msgs.msg import Imu, JointState
 
         self.node, self.executor, self.stream = node, executor, stream
@@ -135,6 +136,12 @@ class Replayer:
         self.malformed = 0
         node.create_subscription(JointState, MOTOR_COMMAND, self._on_command, command_qos(),
                                  raw=True)
+        # The reference the controller tracks, to compare with the recorded one (only when
+        # the bag has it: the controller publishes it only while someone subscribes).
+        self.references: dict[int, tuple[float, float, float]] = {}
+        if stream.references:
+            node.create_subscription(Vector3Stamped, ATTITUDE_REFERENCE, self._on_reference,
+                                     state_qos())
         self.controller = controller
         self.parameters = node.create_client(GetParameters, f'{controller}/get_parameters')
         self.GetParameters = GetParameters
@@ -148,6 +155,12 @@ class Replayer:
             return
         self.answer_counts[command.stamp_ns] += 1
         self.answers.append(command)
+
+    def _on_reference(self, message: Any) -> None:
+        """Keep the reference of one step (the first for a stamp)."""
+        stamp = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+        v = message.vector
+        self.references.setdefault(stamp, (v.x, v.y, v.z))
 
     def _spin_until(self, done: Any, timeout: float) -> bool:
         """Spin until ``done()`` or ``timeout`` s; a shut-down context (SIGINT) interrupts."""
@@ -236,7 +249,7 @@ class Replayer:
 def replay(args: Any, argv: Sequence[str], stream: Any) -> tuple[Any, dict]:
     """Run the replay node against the controller; return the report and run facts."""
     import rclpy
-    from quad_msgs_util.analysis.replay_comparison import compare_commands
+    from quad_msgs_util.analysis.replay_comparison import compare_commands, compare_references
     from quad_msgs_util.ros.node_runtime import make_executor
 
     rclpy.init(args=list(argv))
@@ -256,6 +269,8 @@ def replay(args: Any, argv: Sequence[str], stream: Any) -> tuple[Any, dict]:
         facts = {'controller': controller, 'controller_parameters': parameters,
                  'imu_topic': replayer.imu_pub.topic_name, 'wall_time_s': round(wall, 3),
                  'answers': len(replayed), 'malformed_answers': replayer.malformed}
+        if stream.references:
+            facts['reference'] = compare_references(stream.references, replayer.references)
         executor.shutdown()
         node.destroy_node()
     except Exception:
@@ -273,13 +288,16 @@ def _finish(args: Any, report: Any, facts: dict) -> int:
     """Write JSON and figure, print the summary line; return the exit code."""
     from quad_msgs_util.analysis.replay_comparison import write_difference_figure
 
+    reference = facts.pop('reference', None)
     if args.json:
         with open(args.json, 'w', encoding='utf-8') as out:
-            json.dump({**facts, **report.as_dict()}, out, indent=2)
+            extra = {'reference': reference.as_dict()} if reference is not None else {}
+            json.dump({**facts, **report.as_dict(), **extra}, out, indent=2)
             out.write('\n')
     if args.figure:
         write_difference_figure(report, args.figure, f'replay of {args.bag}')
-    print(f'replay: {report.summary()}')
+    clause = reference.summary() if reference is not None else ''
+    print(f'replay: {report.summary()}{"; " + clause if clause else ""}')
     return EXIT_EXCEEDED if report.exceeded else EXIT_OK
 
 

@@ -244,6 +244,49 @@ def compare_commands(recorded: Sequence[Command], replayed: Sequence[Command],
                         exceeding, np.asarray(compared, dtype=np.int64), per_step)
 
 
+@dataclass
+class ReferenceCheck:
+    """
+    The reference the controller tracked in the replay against the recorded one, by stamp.
+
+    The reference depends only on the inputs (setpoints, trajectories) and the stamps, not on
+    the law or its gains: where it differs, the replay did not feed the controller what the
+    recording did (an input taken late or lost), and a command difference there says nothing
+    about the law.
+    """
+
+    compared: int
+    differing: int
+    first_step: Optional[int]  # index among the recorded steps
+    first_stamp_ns: Optional[int]
+
+    def as_dict(self) -> dict[str, Any]:
+        """Return the check as JSON values."""
+        return {'compared_steps': self.compared, 'differing_steps': self.differing,
+                'first_differing_step': self.first_step,
+                'first_differing_stamp_s': (None if self.first_stamp_ns is None
+                                            else self.first_stamp_ns * 1e-9)}
+
+    def summary(self) -> str:
+        """Return a clause for the summary line ('' when the references agree)."""
+        if not self.differing:
+            return ''
+        return (f'the reference differs from the recorded one at {self.differing} steps from '
+                f'step {self.first_step}: the inputs were not replayed as recorded')
+
+
+def compare_references(recorded: dict[int, tuple[float, ...]],
+                       replayed: dict[int, tuple[float, ...]]) -> ReferenceCheck:
+    """Compare the references (roll, pitch, yaw by stamp) at the stamps both hold, exactly."""
+    steps = sorted(recorded)
+    differing = [k for k, t in enumerate(steps)
+                 if t in replayed and tuple(replayed[t]) != tuple(recorded[t])]
+    compared = sum(t in replayed for t in steps)
+    first = differing[0] if differing else None
+    return ReferenceCheck(compared, len(differing), first,
+                          steps[first] if first is not None else None)
+
+
 def write_difference_figure(report: ReplayReport, path: str, title: str = '') -> None:
     """Plot |replayed - recorded| per step and rotor (velocity and effort) to ``path``."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg

@@ -16,6 +16,8 @@ bytes recorded, so the controller gets exactly the bytes it got then.
   inputs after the last imu are kept in ``ReplayStream.trailing`` (nothing answers them).
 * The recorded ``motor_command`` messages, decoded (rosbags), are what the answers are
   compared with (:mod:`quad_msgs_util.analysis.replay_comparison`).
+* The recorded ``attitude_reference`` (when the bag has it) lets a replay tell an input
+  replayed late from a changed law (:func:`.replay_comparison.compare_references`).
 * Input topics: those of :data:`INPUT_TYPES` present in the bag with the expected type (a
   topic of another type is skipped, with a warning).
 
@@ -35,7 +37,8 @@ from typing import Any, Optional, Sequence
 from quad_msgs_util.analysis.bag_series import _check_paths, BagReadError, match_topics
 from quad_msgs_util.analysis.replay_comparison import Command
 from quad_msgs_util.cdr_bytes import CdrError, read_stamped_header
-from quad_msgs_util.interface import (ATTITUDE_SETPOINT, ATTITUDE_SETPOINT_QUATERNION,
+from quad_msgs_util.interface import (ATTITUDE_REFERENCE, ATTITUDE_SETPOINT,
+                                      ATTITUDE_SETPOINT_QUATERNION,
                                       ATTITUDE_TRAJECTORY, IMU, MESSAGE_TYPES, MOTOR_COMMAND,
                                       RATE_SETPOINT, ROTOR_NAMES, THRUST_SETPOINT)
 from rosbags.highlevel import AnyReader, AnyReaderError
@@ -51,6 +54,7 @@ INPUT_TYPES = {key: MESSAGE_TYPES[key] for key in (
     RATE_SETPOINT)}
 IMU_TYPE = MESSAGE_TYPES[IMU]
 COMMAND_TYPE = MESSAGE_TYPES[MOTOR_COMMAND]
+REFERENCE_TYPE = MESSAGE_TYPES[ATTITUDE_REFERENCE]
 
 
 @dataclass(frozen=True)
@@ -83,6 +87,8 @@ class ReplayStream:
     recorded: list[Command]
     input_types: dict[str, str]  # the input topics found (key -> message type)
     warnings: list[str] = field(default_factory=list)
+    #: the recorded attitude_reference (roll, pitch, yaw) by stamp, when the bag has it
+    references: dict[int, tuple[float, float, float]] = field(default_factory=dict)
 
     @property
     def inputs(self) -> int:
@@ -119,6 +125,15 @@ def command_from_bytes(data: bytes, typestore: Any,
                                [float(v) for v in message.effort], rotors)
 
 
+def reference_from_bytes(data: bytes,
+                         typestore: Any) -> tuple[int, tuple[float, float, float]]:
+    """Decode a serialized attitude_reference: (stamp [ns], (roll, pitch, yaw))."""
+    message = typestore.deserialize_cdr(data, REFERENCE_TYPE)
+    stamp = message.header.stamp.sec * NANOSECONDS + message.header.stamp.nanosec
+    v = message.vector
+    return stamp, (float(v.x), float(v.y), float(v.z))
+
+
 def _by_name(names: list[str], values: list[float], rotors: Sequence[str]) -> tuple[float, ...]:
     """Return ``values`` in ``rotors`` order (NaN for a rotor not given)."""
     if not names or len(names) != len(values):
@@ -149,14 +164,16 @@ def read_replay_stream(paths: Path | str | Sequence[Path | str],
         raise BagReadError('no bag given')
     _check_paths(plist)
     label = ', '.join(str(p) for p in plist)
-    keys = (MOTOR_COMMAND,) if commands_only else (IMU, MOTOR_COMMAND, *INPUT_TYPES)
+    keys = ((MOTOR_COMMAND,) if commands_only
+            else (IMU, MOTOR_COMMAND, ATTITUDE_REFERENCE, *INPUT_TYPES))
     try:
         with AnyReader(plist, default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
             by_topic: dict[str, list[Any]] = {}
             for connection in reader.connections:
                 by_topic.setdefault(connection.topic, []).append(connection)
             ns, found = match_topics(by_topic, keys, namespace)
-            wanted = {IMU: IMU_TYPE, MOTOR_COMMAND: COMMAND_TYPE, **INPUT_TYPES}
+            wanted = {IMU: IMU_TYPE, MOTOR_COMMAND: COMMAND_TYPE,
+                      ATTITUDE_REFERENCE: REFERENCE_TYPE, **INPUT_TYPES}
             warnings: list[str] = []
             selected, key_of = [], {}
             for key, topic in found.items():
@@ -174,10 +191,14 @@ def read_replay_stream(paths: Path | str | Sequence[Path | str],
             steps: list[Step] = []
             pending: list[RecordedMessage] = []
             raw_commands: list[bytes] = []
+            raw_references: list[bytes] = []
             for connection, log_time, data in reader.messages(connections=selected):
                 key = key_of[connection.topic]
                 if key == MOTOR_COMMAND:
                     raw_commands.append(bytes(data))
+                    continue
+                if key == ATTITUDE_REFERENCE:
+                    raw_references.append(bytes(data))
                     continue
                 if max_steps is not None and len(steps) >= max_steps:
                     continue  # commands answering the steps kept may still follow
@@ -190,6 +211,7 @@ def read_replay_stream(paths: Path | str | Sequence[Path | str],
                     pending.append(message)
             typestore = reader.typestore
             recorded = [command_from_bytes(data, typestore) for data in raw_commands]
+            references = dict(reference_from_bytes(data, typestore) for data in raw_references)
     except BagReadError:
         raise
     except (AnyReaderError, ReaderError, SerdeError, CdrError, OSError, sqlite3.Error,
@@ -205,4 +227,5 @@ def read_replay_stream(paths: Path | str | Sequence[Path | str],
     kept = {step.imu.stamp_ns for step in steps}
     recorded = [command for command in recorded if command.stamp_ns in kept]
     inputs = {key: INPUT_TYPES[key] for key in key_of.values() if key in INPUT_TYPES}
-    return ReplayStream(label, ns, steps, pending, recorded, inputs, warnings)
+    return ReplayStream(label, ns, steps, pending, recorded, inputs, warnings,
+                        {t: v for t, v in references.items() if t in kept})
