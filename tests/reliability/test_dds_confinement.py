@@ -46,7 +46,7 @@ from veth_namespaces import VethNamespaces
 
 launcher = ros_processes.launcher  # fixture
 
-PEER = str(Path(__file__).with_name('dds_peer.py'))
+PEER = str(Path(__file__).resolve().parents[1] / 'dds_peer.py')  # tests/dds_peer.py
 WATCH = 8.0  # s the outside peer watches a confined controller
 START_TIMEOUT = 60.0
 XMLNS = '{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}'
