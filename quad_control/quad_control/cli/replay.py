@@ -10,7 +10,10 @@ controller's ``get_parameters`` service before the next imu: the controller's ex
 subscriptions before services, so when the answer comes the input has been taken (an input
 published just before an imu could otherwise be read after it). The answers are then compared
 with the recorded commands (:mod:`quad_msgs_util.analysis.replay_comparison`): one summary
-line, ``--json`` for the whole report, ``--figure`` for |difference| per step and rotor.
+line, ``--json`` for the whole report, ``--figure`` for |difference| per step and rotor. When
+the bag holds ``attitude_reference``, the reference the controller tracked is compared with it
+too: it depends on the inputs only, so a difference there means the inputs were not replayed
+as recorded, whatever the law.
 
 Exit code: 0 within ``--tolerance`` (identical for a bag our stack recorded in lockstep
 against the same parameters), 1 exceeded, 2 bad input (missing, unreadable bag, a bag without
