@@ -47,12 +47,19 @@ def convergence_figure(result: TuneResult, path: Path, popsize_total: int) -> st
     return _save(fig, path)
 
 
+def spaced(bound: tuple[float, float], size: int) -> np.ndarray:
+    """Return ``size`` values over a bound: log-spaced when it spans a decade or more."""
+    lo, hi = bound
+    if lo > 0 and hi / lo >= 10.0:
+        return np.geomspace(lo, hi, size)
+    return np.linspace(lo, hi, size)
+
+
 def landscape_grid(result: TuneResult, bounds: Sequence[tuple[float, float]], size: int,
                    axes: tuple[int, int] = (0, 1)) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Return (u, v, candidates (size*size, P)): a grid over two parameters, others tuned."""
     i, j = axes
-    u = np.linspace(bounds[i][0], bounds[i][1], size)
-    v = np.linspace(bounds[j][0], bounds[j][1], size)
+    u, v = (spaced(bounds[k], size) for k in (i, j))
     candidates = np.tile(result.x, (size * size, 1))
     uu, vv = np.meshgrid(u, v, indexing='ij')
     candidates[:, i] = uu.ravel()
@@ -74,6 +81,9 @@ def landscape_figure(u: np.ndarray, v: np.ndarray, costs: np.ndarray,
     ax.plot(*tuned, 'r*', ms=14, label='tuned')
     if baseline is not None:
         ax.plot(*baseline, 'wo', ms=8, mec='k', label="paper's")
+    for values, scale in ((u, ax.set_xscale), (v, ax.set_yscale)):
+        if values[0] > 0 and values[-1] / values[0] >= 10.0:
+            scale('log')
     ax.set_xlabel(names[0])
     ax.set_ylabel(names[1])
     ax.set_title('Cost landscape (other parameters at the tuned values)')
@@ -132,6 +142,8 @@ def report_markdown(study: Any, result: TuneResult, baseline: Mapping[str, Any],
               f'| cost | {_fmt(baseline_entry["cost"]) if baseline_entry else "–"} | '
               f'{_fmt(tuned_entry["cost"])} |']
     for key in tuned_entry.get('metrics', {}):
+        if _metric_cells(baseline_entry, key) == _metric_cells(tuned_entry, key) == '–':
+            continue  # a metric that does not apply to that scenario
         lines.append(f'| `{key}` | {_metric_cells(baseline_entry, key)} | '
                      f'{_metric_cells(tuned_entry, key)} |')
     lines += ['', '## Files', '']
