@@ -3,6 +3,11 @@
 
 Example: ``ros2 run quad_control setpoint --roll 20 --deg`` (or, in a namespace,
 ``... --ros-args -r __ns:=/uav1``).
+
+It prints "sent" only once the controller's reader has matched this publisher both ways
+(quad_msgs_util.cli.one_shot_publisher.deliver), and sends :data:`COPIES` copies a few ms
+apart to a best-effort reader: a setpoint is idempotent, so a copy lost on the way costs
+nothing. Otherwise one error line and exit code 1 after ``--wait`` seconds.
 """
 
 from __future__ import annotations
@@ -18,18 +23,22 @@ from quad_msgs_util.ros import qos_profiles as topics
 from quad_msgs_util.ros.conversions import vector3_stamped
 from rclpy.utilities import remove_ros_args
 
+#: Copies of the setpoint sent to a best-effort reader (the same setpoint, taken again).
+COPIES = 3
+
 
 def parse_arguments(argv: Sequence[str]) -> argparse.Namespace:
     """Command-line options (ROS arguments already removed)."""
     parser = argparse.ArgumentParser(prog='setpoint', description=(
-        'Publish one roll/pitch/yaw setpoint on attitude_setpoint (reliable, like '
-        '`ros2 topic pub --once -w 1`).'))
+        'Publish one roll/pitch/yaw setpoint on attitude_setpoint, like `ros2 topic pub '
+        '--once -w 1`, but say "sent" only once the subscriber has matched this publisher '
+        'both ways (exit 1 otherwise).'))
     parser.add_argument('--roll', type=float, default=0.0, help='roll (rad, or deg with --deg)')
     parser.add_argument('--pitch', type=float, default=0.0, help='pitch')
     parser.add_argument('--yaw', type=float, default=0.0, help='yaw')
     parser.add_argument('--deg', action='store_true', help='angles are in degrees')
     parser.add_argument('--wait', type=float, default=10.0,
-                        help='seconds to wait for a subscriber (default 10)')
+                        help='seconds to wait for a subscriber and the delivery (default 10)')
     parser.add_argument('--topic', default=topics.ATTITUDE_SETPOINT,
                         help='topic (relative names follow the node namespace)')
     args = parser.parse_args(argv)
@@ -56,7 +65,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     v = message.vector
     return publish_once_cli(argv, 'setpoint', Vector3Stamped, args.topic, message, args.wait,
                             lambda topic: f'sent roll {v.x:.6f} pitch {v.y:.6f} yaw '
-                                          f'{v.z:.6f} rad to {topic}')
+                                          f'{v.z:.6f} rad to {topic}', copies=COPIES)
 
 
 if __name__ == '__main__':

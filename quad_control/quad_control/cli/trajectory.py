@@ -10,6 +10,11 @@ controller was given more. The controller subscribes best effort: a message of m
 about :data:`BEST_EFFORT_BYTES` may vanish on the way without a trace (Fast DDS sends larger
 samples as UDP fragments that a best-effort reader does not ask again), so the tool warns
 above that size.
+
+Delivery: "sent" is printed only once the controller's reader has matched this publisher
+both ways (quad_msgs_util.cli.one_shot_publisher.deliver), otherwise one error line and exit
+code 1 after ``--wait`` seconds. It is sent once: a trajectory stamped 0 starts when it is
+received and the controller does not deduplicate it, so a second copy would restart it.
 """
 
 from __future__ import annotations
@@ -49,7 +54,7 @@ def parse_arguments(argv: Sequence[str]) -> argparse.Namespace:
     parser.add_argument('--sample-period', type=float, default=0.05,
                         help='seconds between points (default 0.05)')
     parser.add_argument('--wait', type=float, default=10.0,
-                        help='seconds to wait for a subscriber (default 10)')
+                        help='seconds to wait for a subscriber and the delivery (default 10)')
     parser.add_argument('--topic', default=topics.ATTITUDE_TRAJECTORY)
     parser.add_argument('--max-points', type=int, default=GuardSettings().max_trajectory_points,
                         help="the controller's max_trajectory_points (default %(default)s): "
