@@ -260,3 +260,27 @@ def test_shared_reference_frequency_gives_the_plain_analysis(tmp_path):
                                                   'saturation') if plain.get(k)})
         assert fast == expected
         assert fast['tracking.roll.lag_phase'] is not None
+
+
+def test_fuzzy_scales_are_written_back_as_a_fuzzy_file(tmp_path):
+    """Tuned fuzzy scales become a rule-base file the controller loads: the scaled systems."""
+    from quad_control.batched.fuzzy_lyapunov import scaled_controller_systems
+    from quad_control.cli.tune import write_outputs
+    from quad_control.fuzzy import default_fuzzy_file, load_fuzzy_controller_file
+    study = load_study(write_study(tmp_path, STUDY.replace(
+        'parameters: {k1: [0.01, 0.5], k3: [0.1, 5.0]}',
+        'law: fuzzy\nparameters: {roll.e: [0.5, 2.0], yaw.u: [0.5, 2.0]}')))
+    files = write_outputs(study, {'roll.e': 1.5, 'yaw.u': 0.8}, str(tmp_path / 'out'))
+    written = load_fuzzy_controller_file(files['tuned fuzzy rule base'])
+    expected = scaled_controller_systems(load_fuzzy_controller_file(default_fuzzy_file()),
+                                         {'roll': {'e': 1.5}, 'yaw': {'u': 0.8}})
+    for axis in ('roll', 'pitch', 'yaw'):
+        assert written[axis].inputs[0].universe == expected[axis].inputs[0].universe
+        for e, e_dot in ((0.1, 0.2), (-0.3, 0.05), (0.02, -0.4)):
+            assert written[axis].evaluate(e, e_dot) == expected[axis].evaluate(e, e_dot)
+    assert written['roll'].inputs[0].universe != load_fuzzy_controller_file(
+        default_fuzzy_file())['roll'].inputs[0].universe
+    params = load_yaml_file(files['ROS 2 parameters file'])['/**']['ros__parameters']
+    assert params == {'controller': 'fuzzy', 'fuzzy_file': files['tuned fuzzy rule base']}
+    tuned = load_scenario(files['tuned scenario short_step'])
+    assert tuned.controller == 'fuzzy' and tuned.fuzzy_file == files['tuned fuzzy rule base']

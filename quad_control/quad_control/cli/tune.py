@@ -81,6 +81,7 @@ def write_outputs(study: Any, values: dict[str, float], out: str) -> dict[str, s
     from quad_control.study.scenario_files import parameters_mapping, write_case, write_yaml
     files: dict[str, str] = {}
     fuzzy_file = None
+    os.makedirs(out, exist_ok=True)
     if study.law == 'fuzzy':
         from quad_control.batched.fuzzy_lyapunov import scaled_controller_systems
         from quad_control.fuzzy import default_fuzzy_file, load_fuzzy_controller_file
