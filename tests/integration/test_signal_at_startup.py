@@ -30,7 +30,8 @@ and the imports before ``run_nodes`` (Python's default handlers; see node_runtim
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
+import json
+from pathlib import Path
 import re
 import signal
 import subprocess
@@ -44,97 +45,138 @@ import ros_processes
 pytestmark = pytest.mark.integration
 launcher = ros_processes.launcher  # fixture
 
-CHILD = r"""
-import importlib, os, signal, sys, threading, time
-module, HOOK, SIG = sys.argv[1], sys.argv[2], getattr(signal, sys.argv[3])
+ZYGOTE = r"""
+# Imports the nodes once, then forks one child per case (three at a time): each child is a
+# fresh process from here on (rclpy.init, the node, spinning, the close), with its hooks and
+# its output in a file of its own. It leaves with os._exit once main has returned: the C++
+# libraries' static objects, inherited from this process by fork, crash in a forked child's
+# exit (SIGSEGV after everything, seen here), which the installed executables below do not.
+# Prints one line per case: its index and exit code.
+import importlib, json, os, signal, sys, threading, time
 import rclpy, rclpy.node
 from quad_msgs_util.ros import node_runtime
-main = importlib.import_module(module).main
+MAINS = {m: importlib.import_module(m).main for m in sys.argv[1].split(',')}
+CASES = json.loads(sys.argv[2])
 
 
-def fire(where):
-    print('hook fired: ' + where, file=sys.stderr, flush=True)
-    os.kill(os.getpid(), SIG)
-    time.sleep(0.2)  # the signal is handled here, inside the hooked call
+def run(module, HOOK, SIG, delay):
+    SIG = getattr(signal, SIG)
 
-
-def wrap(owner, name, point, before=False, once=True):
-    original = getattr(owner, name)
-    done = []
-
-    def hooked(*args, **kwargs):
-        if HOOK == point and before and not (once and done):
-            done.append(1)
-            fire(point)
-        result = original(*args, **kwargs)
-        if HOOK == point and not before and not (once and done):
-            done.append(1)
-            fire(point)
-        return result
-    setattr(owner, name, hooked)
-
-
-wrap(rclpy, 'init', 'before_init', before=True)
-wrap(rclpy, 'install_signal_handlers', 'in_rcl_init', before=True)  # rclpy.init calls it last
-wrap(rclpy, 'init', 'after_init')
-wrap(rclpy.node.Node, '__init__', 'in_node')
-wrap(rclpy.node.Node, 'create_subscription', 'in_entities', before=True)
-wrap(node_runtime, 'make_executor', 'in_executor')
-if HOOK == 'twice':
-    original_init = rclpy.node.Node.__init__
-
-    def twice(*args, **kwargs):
-        original_init(*args, **kwargs)
-        print('hook fired: twice', file=sys.stderr, flush=True)
+    def fire(where):
+        print('hook fired: ' + where, file=sys.stderr, flush=True)
         os.kill(os.getpid(), SIG)
-        time.sleep(0.2)
-        os.kill(os.getpid(), SIG)
-        time.sleep(0.2)
-        print('still here after two signals', flush=True)
-    rclpy.node.Node.__init__ = twice
-if HOOK in ('in_spin', 'in_close', 'rclpy_handler'):
-    make_executor = node_runtime.make_executor
+        time.sleep(0.2)  # the signal is handled here, inside the hooked call
 
-    def hooked_make_executor(*args, **kwargs):
-        executor = make_executor(*args, **kwargs)
-        original_spin_once = executor.spin_once
+    def wrap(owner, name, point, before=False):
+        original = getattr(owner, name)
+        done = []
 
-        def spin_once(*args, **kwargs):
-            if not getattr(executor, 'spun', False):
-                executor.spun = True
-                if HOOK == 'in_spin':
-                    fire('in_spin')
-                else:
-                    print('spinning', file=sys.stderr, flush=True)
-                    threading.Timer(0.3, os.kill, (os.getpid(), SIG)).start()
-            return original_spin_once(*args, **kwargs)
-        executor.spin_once = spin_once
-        return executor
-    node_runtime.make_executor = hooked_make_executor
-if HOOK == 'in_close':
-    wrap(rclpy.node.Node, 'destroy_node', 'in_close', before=True)
-if HOOK == 'rclpy_handler':
-    original_destroy = rclpy.node.Node.destroy_node
+        def hooked(*args, **kwargs):
+            if HOOK == point and before and not done:
+                done.append(1)
+                fire(point)
+            result = original(*args, **kwargs)
+            if HOOK == point and not before and not done:
+                done.append(1)
+                fire(point)
+            return result
+        setattr(owner, name, hooked)
 
-    def destroy_node(self):
-        deadline = time.monotonic() + 5.0
-        while rclpy.ok() and time.monotonic() < deadline:
-            time.sleep(0.01)
-        print('hook fired: rclpy_handler; context shut down by the signal: '
-              + str(not rclpy.ok()), file=sys.stderr, flush=True)
-        return original_destroy(self)
-    rclpy.node.Node.destroy_node = destroy_node
+    wrap(rclpy, 'init', 'before_init', before=True)
+    wrap(rclpy, 'install_signal_handlers', 'in_rcl_init', before=True)  # rclpy.init's last
+    wrap(rclpy, 'init', 'after_init')
+    wrap(rclpy.node.Node, '__init__', 'in_node')
+    wrap(rclpy.node.Node, 'create_subscription', 'in_entities', before=True)
+    wrap(node_runtime, 'make_executor', 'in_executor')
+    if HOOK == 'twice':
+        original_init = rclpy.node.Node.__init__
 
-class Marked(node_runtime.StopSignals):
-    def __init__(self):
-        super().__init__()
-        print('imported', flush=True)  # and run_nodes' handler installed: the sweep starts here
+        def twice(*args, **kwargs):
+            original_init(*args, **kwargs)
+            print('hook fired: twice', file=sys.stderr, flush=True)
+            os.kill(os.getpid(), SIG)
+            time.sleep(0.2)
+            os.kill(os.getpid(), SIG)
+            time.sleep(0.2)
+            print('still here after two signals', flush=True)
+        rclpy.node.Node.__init__ = twice
+    if HOOK in ('in_spin', 'in_close', 'rclpy_handler'):
+        make_executor = node_runtime.make_executor
+
+        def hooked_make_executor(*args, **kwargs):
+            executor = make_executor(*args, **kwargs)
+            original_spin_once = executor.spin_once
+
+            def spin_once(*args, **kwargs):
+                if not getattr(executor, 'spun', False):
+                    executor.spun = True
+                    if HOOK == 'in_spin':
+                        fire('in_spin')
+                    else:
+                        print('spinning', file=sys.stderr, flush=True)
+                        threading.Timer(0.3, os.kill, (os.getpid(), SIG)).start()
+                return original_spin_once(*args, **kwargs)
+            executor.spin_once = spin_once
+            return executor
+        node_runtime.make_executor = hooked_make_executor
+    if HOOK == 'in_close':
+        wrap(rclpy.node.Node, 'destroy_node', 'in_close', before=True)
+    if HOOK == 'rclpy_handler':
+        original_destroy = rclpy.node.Node.destroy_node
+
+        def destroy_node(self):
+            deadline = time.monotonic() + 5.0
+            while rclpy.ok() and time.monotonic() < deadline:
+                time.sleep(0.01)
+            print('hook fired: rclpy_handler; context shut down by the signal: '
+                  + str(not rclpy.ok()), file=sys.stderr, flush=True)
+            return original_destroy(self)
+        rclpy.node.Node.destroy_node = destroy_node
+
+    def begin():
+        print('handler installed', flush=True)
+        if delay >= 0:  # the timed sweep: a signal this long after run_nodes began
+            threading.Timer(delay, os.kill, (os.getpid(), SIG)).start()
+
+    if hasattr(node_runtime, 'StopSignals'):  # from the moment run_nodes' handler is in
+
+        class Marked(node_runtime.StopSignals):
+            def __init__(self):
+                super().__init__()
+                begin()
+        node_runtime.StopSignals = Marked
+    else:  # a run_nodes without it (before issue 16): from its start
+        run_nodes = node_runtime.run_nodes
+
+        def marked_run_nodes(*args, **kwargs):
+            begin()
+            return run_nodes(*args, **kwargs)
+        node_runtime.run_nodes = marked_run_nodes
+    code = MAINS[module]()
+    print('returned', code, flush=True)
+    return code
 
 
-node_runtime.StopSignals = Marked
-code = main()
-print('returned', code, flush=True)
-sys.exit(code)
+running = {}
+for index, (module, hook, sig, delay, path) in enumerate(CASES):
+    while len(running) >= 3:
+        pid, status = os.wait()
+        print(running.pop(pid), os.waitstatus_to_exitcode(status), flush=True)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    pid = os.fork()
+    if pid == 0:
+        out = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC)
+        os.dup2(out, 1)
+        os.dup2(out, 2)
+        code = run(module, hook, sig, delay)
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    running[pid] = index
+while running:
+    pid, status = os.wait()
+    print(running.pop(pid), os.waitstatus_to_exitcode(status), flush=True)
 """
 
 PLANT, CONTROLLER = 'quad_plant.plant_node', 'quad_control.controller_node'
@@ -147,61 +189,57 @@ HOOKED = [
     (CONTROLLER, 'twice', 'SIGINT'), (PLANT, 'in_close', 'SIGINT'),
     (PLANT, 'rclpy_handler', 'SIGINT'), (CONTROLLER, 'rclpy_handler', 'SIGTERM'),
 ]
-DELAYS = (0.0, 0.01, 0.03, 0.08, 0.2, 0.45)  # s after run_nodes installed its handler
-TIMEOUT = 60.0  # s for one child: its imports take 1.5 s on a loaded 2-core machine
-#: What a clean stop may print: the nodes' own INFO/WARN log lines and the child's markers.
-ALLOWED = re.compile(r'^(\[(INFO|WARN)\] \[[0-9.]+\] \[[\w./]+\]: |imported$|returned 0$|'
-                     r'hook fired: |spinning$|still here)')
+#: Seconds after run_nodes began (its handler installed) for the timed sweep.
+DELAYS = (0.0, 0.002, 0.005, 0.01, 0.02, 0.03, 0.05, 0.08, 0.12, 0.2, 0.3, 0.45)
+TIMEOUT = 120.0  # s for all the cases of one test on a loaded 2-core machine
+#: What a clean stop may print: the nodes' own INFO/WARN log lines and the case's markers.
+ALLOWED = re.compile(r'^(\[(INFO|WARN)\] \[[0-9.]+\] \[[\w./]+\]: |handler installed$|'
+                     r'returned 0$|hook fired: |spinning$|still here)')
 
 
-def _run(ros_env: dict, module: str, hook: str, sig: str, delay: float = -1.0) -> str:
-    """Run one child; signal it ``delay`` s after its imports unless a hook does. Problems."""
-    # Unbuffered: readline() takes nothing past the first line, communicate() reads the rest.
-    process = subprocess.Popen([sys.executable, '-c', CHILD, module, hook, sig], env=ros_env,
-                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, bufsize=0)
-    first = process.stdout.readline().decode(errors='replace')
-    if delay >= 0.0:
-        time.sleep(delay)
-        process.send_signal(getattr(signal, sig))
-    try:
-        rest = process.communicate(timeout=TIMEOUT)[0].decode(errors='replace')
-    except subprocess.TimeoutExpired:
-        process.kill()
-        rest = process.communicate()[0].decode(errors='replace')
-        return f'no exit within {TIMEOUT:g} s of the signal:\n{first}{rest}'
-    output = first + rest
-    label = f'{module.split(".")[-1]} {hook} {sig}' + (f' at {delay:g} s' if delay >= 0 else '')
+def _run_all(ros_env: dict, tmp_path: Path, cases: list[tuple]) -> None:
+    """Run the cases (module, hook, signal, delay) in forks of one process; fail on problems."""
+    files = [str(tmp_path / f'case{n}.txt') for n in range(len(cases))]
+    zygote = subprocess.run(
+        [sys.executable, '-c', ZYGOTE, f'{PLANT},{CONTROLLER}',
+         json.dumps([[*case, path] for case, path in zip(cases, files)])],
+        env=ros_env, capture_output=True, text=True, timeout=TIMEOUT)
+    assert zygote.returncode == 0, zygote.stdout + zygote.stderr
+    codes = dict(tuple(map(int, line.split())) for line in zygote.stdout.splitlines())
     problems = []
-    if process.returncode != 0:
-        problems.append(f'exit code {process.returncode}')
-    if hook != 'none' and f'hook fired: {hook}' not in output:
-        problems.append('the hook did not fire')
-    if hook == 'rclpy_handler' and 'context shut down by the signal: True' not in output:
-        problems.append("the signal did not shut the context down (rclpy's handler missing)")
-    if hook == 'twice' and 'still here' in output:
-        problems.append('a second signal during start-up did not exit at once')
-    strays = [line for line in output.splitlines() if line.strip() and not ALLOWED.match(line)]
-    if strays:
-        problems.append(f'{len(strays)} unexpected lines, first: {strays[0]!r}')
-    print(f'{label}: exit {process.returncode}' + (f' <- {problems}' if problems else ''))
-    return f'{label}: {"; ".join(problems)}\n{output}' if problems else ''
-
-
-def _all(cases: list[tuple], ros_env: dict) -> None:
-    """Run the cases, three children at a time; fail with every problem found."""
-    with ThreadPoolExecutor(max_workers=3) as pool:
-        problems = [p for p in pool.map(lambda case: _run(ros_env, *case), cases) if p]
+    for n, (module, hook, sig, delay) in enumerate(cases):
+        output = Path(files[n]).read_text(errors='replace')
+        label = f'{module.split(".")[-1]} {hook} {sig}' + (f' at {delay:g} s' if delay >= 0
+                                                           else '')
+        found = []
+        if codes.get(n) != 0:
+            found.append(f'exit code {codes.get(n)}')
+        if hook != 'none' and f'hook fired: {hook}' not in output:
+            found.append('the hook did not fire')
+        if hook == 'rclpy_handler' and 'context shut down by the signal: True' not in output:
+            found.append("the signal did not shut the context down (rclpy's handler missing)")
+        if hook == 'twice' and 'still here' in output:
+            found.append('a second signal during start-up did not exit at once')
+        strays = [line for line in output.splitlines()
+                  if line.strip() and not ALLOWED.match(line)]
+        if strays:
+            found.append(f'{len(strays)} unexpected lines, first: {strays[0]!r}')
+        print(f'{label}: exit {codes.get(n)}' + (f' <- {found}' if found else ''))
+        if found:
+            problems.append(f'{label}: {"; ".join(found)}\n{output}')
     assert not problems, '\n'.join(problems)
 
 
-def test_a_signal_inside_each_start_up_step_is_a_clean_stop(ros_env: dict) -> None:
-    _all(HOOKED, ros_env)
+def test_a_signal_inside_each_start_up_step_is_a_clean_stop(
+        ros_env: dict, tmp_path: Path) -> None:
+    _run_all(ros_env, tmp_path, [(*case, -1.0) for case in HOOKED])
 
 
-def test_sigint_or_sigterm_at_any_delay_after_the_imports_is_a_clean_stop(ros_env: dict) -> None:
-    cases = [(module, 'none', ('SIGINT', 'SIGTERM')[(n + k) % 2], delay)
-             for k, module in enumerate((PLANT, CONTROLLER)) for n, delay in enumerate(DELAYS)]
-    _all(cases, ros_env)
+def test_sigint_or_sigterm_at_any_delay_after_run_nodes_began_is_a_clean_stop(
+        ros_env: dict, tmp_path: Path) -> None:
+    _run_all(ros_env, tmp_path, [(module, 'none', ('SIGINT', 'SIGTERM')[(n + k) % 2], delay)
+                                 for k, module in enumerate((PLANT, CONTROLLER))
+                                 for n, delay in enumerate(DELAYS)])
 
 
 def test_installed_nodes_stop_after_start_up(launcher: Any, install_exe: Any) -> None:
