@@ -19,6 +19,16 @@ Free flight with ``thrust_model: bemt`` refreshes b and d from the inflow every 
 scalar plant does (a vectorised Newton iteration, :class:`BatchedInflow`); there ``hypot``
 and ``x ** 3`` may round differently from Python's, so that case agrees to rounding, not
 bit for bit. Not covered: the Euler attitude model.
+
+Realism (issue #14): ``realism=[RealismConfig or None per vehicle]`` and ``vehicle_indices``
+give each vehicle the scalar plant's realism models with its own random streams
+(quad_plant/realism/batched_plant_models.py): stuck motors and the battery cap on the applied
+voltages, fault factors and the drag force through the per-rotor derivative of
+realism/rotor_dynamics.py (written here with its operations and order), one wind step and the
+drag of the step, the battery's draw, and the IMU samples (noise, Mahony, delay line) that
+:meth:`BatchedSimulation.measured_state` hands the law. A vehicle with realism is the scalar
+``Simulation(..., realism=config, vehicle_index=k)`` bit for bit except through the Mahony
+filter (numpy on n rows; quad_plant/test/test_realism_batched.py).
 """
 
 from __future__ import annotations
@@ -33,6 +43,8 @@ from quad_msgs_util.propeller_model import hover_coefficients, MIN_TIP_SPEED
 from quad_msgs_util.vehicle_parameters import VehicleParameters
 from quad_plant.disturbance import TorquePulse
 from quad_plant.dynamics import LAYOUTS
+from quad_plant.realism.batched_plant_models import BatchedMeasurement, BatchedPlantRealism
+from quad_plant.realism.config import RealismConfig
 from quad_plant.simulation import MODES, StepClock
 
 LAYOUT = LAYOUTS['quaternion']
@@ -188,7 +200,18 @@ class BatchedSimulation(StepClock):
                  initial_attitudes: Optional[Sequence[Sequence[float]]] = None,
                  initial_rates: Optional[Sequence[Sequence[float]]] = None,
                  initial_positions: Optional[Sequence[Sequence[float]]] = None,
-                 disturbances: Optional[Sequence[Sequence[TorquePulse]]] = None) -> None:
+                 disturbances: Optional[Sequence[Sequence[TorquePulse]]] = None,
+                 realism: Optional[Sequence[Optional[RealismConfig]]] = None,
+                 imu_rate: Optional[float] = None,
+                 vehicle_indices: Optional[Sequence[int]] = None) -> None:
+        """
+        Build N plants at rest at their hover speeds.
+
+        ``realism`` (one config or None per vehicle; None: all off, the plant of the paper)
+        adds Simulation's realism models; ``imu_rate`` [Hz] is the IMU's sample rate (the
+        control rate), ``vehicle_indices`` pick each vehicle's random streams (default 0..N-1;
+        the scalar run of vehicle k is ``Simulation(..., vehicle_index=vehicle_indices[k])``).
+        """
         if mode not in MODES:
             raise ValueError(f'mode = {mode!r}: must be one of {", ".join(MODES)}')
         if not (math.isfinite(physics_step) and 0.0 < physics_step <= 0.01):
@@ -231,6 +254,28 @@ class BatchedSimulation(StepClock):
         self._probe = np.empty((rows, n))
         self._t1, self._t2, self._t3, self._jo = (np.empty(n) for _ in range(4))
         self._s, self._m4 = np.empty((4, n)), np.empty((4, n))
+        self._torque_input = self.disturbance  # the body torque the derivative adds
+        self._add_torque = self._pulses
+        #: The realism models of the batch (None: off for every vehicle).
+        self.realism: Optional[BatchedPlantRealism] = None
+        if realism is not None:
+            configs = list(realism)
+            if len(configs) != n:
+                raise ValueError(f'realism: {len(configs)} configs for {n} vehicles: must be '
+                                 'one (or None) per vehicle')
+            indices = list(range(n)) if vehicle_indices is None else list(vehicle_indices)
+            if len(indices) != n or any(not isinstance(i, (int, np.integer)) or i < 0
+                                        for i in indices):
+                raise ValueError(f'vehicle_indices: must be {n} integers >= 0')
+            if any(c is not None and c.active for c in configs):
+                self.realism = BatchedPlantRealism(configs, params.vehicles, self.free_flight,
+                                                   physics_step, imu_rate, state[0:4].copy(),
+                                                   indices)
+                self._alternative = np.empty((rows, n))
+                if self.realism.has_faults:
+                    self.realism.scales(0)
+                if self.realism.is_sample_step(0):
+                    self._measure()
 
     @property
     def quaternions(self) -> np.ndarray:
@@ -300,8 +345,8 @@ class BatchedSimulation(StepClock):
         jo -= w1
         jo -= w3
         jo *= c.jr
-        pulses = self._pulses
-        dist = self.disturbance
+        pulses = self._add_torque
+        dist = self._torque_input
         # out[4] = ((iyy - izz) * q * r + jr * omega * q + arm * b * (s4 - s2) + dist) / ixx
         o = out[4]
         mul(c.iyy_izz, q, out=o)
@@ -387,49 +432,222 @@ class BatchedSimulation(StepClock):
         c = self.params
         held = np.minimum(np.maximum(volts, c.voltage_min), c.voltage_max)
         self.voltages = held
-        dt = self.physics_step
-        half = 0.5 * dt
-        sixth = dt / 6.0
-        k1, k2, k3, k4 = self._k
-        probe = self._probe
+        if self.realism is not None:
+            self._advance_with_realism(held, count)
+            return
         derivative = self._derivative
         pulses = self._pulse_start.shape[0] > 0
+        self._add_torque = pulses
         for _ in range(count):
             if self._inflow is not None:
                 self._update_rotor_factors()
             if pulses:
                 self._update_disturbance(self.time)
+                self._torque_input = self.disturbance
+            self.state = self._rk4_step(derivative, held)
+            self.steps += 1
+
+    def _rk4_step(self, derivative, held: np.ndarray) -> np.ndarray:
+        """One RK4 step of ``derivative`` with ``held`` voltages, floor and renormalisation."""
+        dt = self.physics_step
+        half = 0.5 * dt
+        sixth = dt / 6.0
+        k1, k2, k3, k4 = self._k
+        probe = self._probe
+        x = self.state
+        derivative(x, held, k1)
+        np.multiply(k1, half, out=probe)
+        probe += x
+        derivative(probe, held, k2)
+        np.multiply(k2, half, out=probe)
+        probe += x
+        derivative(probe, held, k3)
+        np.multiply(k3, dt, out=probe)
+        probe += x
+        derivative(probe, held, k4)
+        # x + sixth * (a + 2.0 * (b + c) + e), in that order.
+        k2 += k3
+        k2 *= 2.0
+        k2 += k1
+        k2 += k4
+        k2 *= sixth
+        state = x + k2
+        rotors = state[7:11]
+        # if w < 0.0: w = 0.0 (np.maximum keeps -0.0 and NaN as that test does)
+        np.maximum(rotors, 0.0, out=rotors)
+        # normalized_quaternion: x / sqrt(x*x + y*y + z*z + w*w), ...
+        norm, t1 = self._t2, self._t1
+        np.multiply(state[0], state[0], out=norm)
+        for row in (1, 2, 3):
+            np.multiply(state[row], state[row], out=t1)
+            norm += t1
+        np.sqrt(norm, out=norm)
+        state[0:4] /= norm
+        return state
+
+    # -- realism (quad_plant.realism.batched_plant_models) -----------------------------------
+    def _advance_with_realism(self, held: np.ndarray, count: int) -> None:
+        """
+        :meth:`advance_steps` with the realism models: Simulation._advance_with_realism.
+
+        Per step: applied voltages (stuck motors, battery cap), fault factors, one wind step
+        and the drag of that instant (held over the step), the RK4 step (the per-rotor
+        derivative for the vehicles whose scalar plant uses it), the battery's draw, and the
+        IMU sample when one falls due.
+        """
+        models = self.realism
+        assert models is not None
+        if not models.any_per_rotor:
+            derivative = self._derivative
+        elif models.all_per_rotor:
+            derivative = self._rotor_derivative
+        else:
+            derivative = self._mixed_derivative
+        pulses = self._pulse_start.shape[0] > 0
+        aerodynamic = models.has_aerodynamics
+        # The scalar derivative adds its torque argument always; adding a zero (no pulse, no
+        # drag) changes nothing, so it is skipped as in the plant without realism.
+        self._add_torque = pulses or aerodynamic
+        for _ in range(count):
+            step = self.steps
+            if self._inflow is not None:
+                self._update_rotor_factors()
+            if pulses:
+                self._update_disturbance(self.time)
+            voltages = models.applied_voltages(step, held)
+            if models.has_faults:
+                models.scales(step)
             x = self.state
-            derivative(x, held, k1)
-            np.multiply(k1, half, out=probe)
-            probe += x
-            derivative(probe, held, k2)
-            np.multiply(k2, half, out=probe)
-            probe += x
-            derivative(probe, held, k3)
-            np.multiply(k3, dt, out=probe)
-            probe += x
-            derivative(probe, held, k4)
-            # x + sixth * (a + 2.0 * (b + c) + e), in that order.
-            k2 += k3
-            k2 *= 2.0
-            k2 += k1
-            k2 += k4
-            k2 *= sixth
-            state = x + k2
-            rotors = state[7:11]
-            # if w < 0.0: w = 0.0 (np.maximum keeps -0.0 and NaN as that test does)
-            np.maximum(rotors, 0.0, out=rotors)
-            # normalized_quaternion: x / sqrt(x*x + y*y + z*z + w*w), ...
-            norm, t1 = self._t2, self._t1
-            np.multiply(state[0], state[0], out=norm)
-            for row in (1, 2, 3):
-                np.multiply(state[row], state[row], out=t1)
-                norm += t1
-            np.sqrt(norm, out=norm)
-            state[0:4] /= norm
+            torque = self.disturbance
+            if aerodynamic:
+                _, drag_torque = models.aerodynamic_wrench(x)
+                torque = np.where(models.aerodynamic, torque + drag_torque, torque)
+            self._torque_input = torque
+            speeds = x[7:11]  # a view of the state before the step (a new array follows)
+            state = self._rk4_step(derivative, voltages)
+            models.draw_power(step, voltages, speeds)
             self.state = state
             self.steps += 1
+            self.voltages = voltages
+            if models.is_sample_step(self.steps):
+                self._measure()
+
+    def _mixed_derivative(self, x: np.ndarray, u: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Evaluate the healthy derivative, and the per-rotor one for the vehicles using it."""
+        self._derivative(x, u, out)
+        other = self._rotor_derivative(x, u, self._alternative)
+        np.copyto(out, other, where=self.realism.per_rotor)  # type: ignore[union-attr]
+        return out
+
+    def _rotor_derivative(self, x: np.ndarray, u: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """
+        realism/rotor_dynamics.make_realistic_derivative for every vehicle, same order.
+
+        Per-rotor torque, thrust and drag factors (4, N) of the faults in force and the drag
+        force held over the step; the voltages are within the motor's range already (held,
+        stuck or capped), so its clamp is the identity and is left out.
+        """
+        c = self.params
+        models = self.realism
+        assert models is not None
+        torque_scale, thrust_scale, drag_scale = (models.torque_scale, models.thrust_scale,
+                                                  models.drag_scale)
+        qx, qy, qz, qw, p, q, r = x[0], x[1], x[2], x[3], x[4], x[5], x[6]
+        out[0] = 0.5 * (qw * p + qy * r - qz * q)
+        out[1] = 0.5 * (qw * q + qz * p - qx * r)
+        out[2] = 0.5 * (qw * r + qx * q - qy * p)
+        out[3] = -0.5 * (qx * p + qy * q + qz * r)
+        w = x[7:11]
+        square = w * w
+        d_i = c.d * drag_scale
+        # (s_i k_t/R (u - k_w w) - d_i load_gain w^2) / (r J)
+        dw = (torque_scale * c.electrical_gain * (u - c.back_emf * w)
+              - d_i * c.load_gain * square) * c.inverse_inertia
+        out[7:11] = dw
+        thrust = c.b * thrust_scale * square
+        drag = d_i * square
+        w1, w2, w3, w4 = w[0], w[1], w[2], w[3]
+        omega_residual = w2 + w4 - w1 - w3
+        dist = self._torque_input
+        tau_x = c.arm * (thrust[3] - thrust[1]) + dist[0]
+        tau_y = c.arm * (thrust[2] - thrust[0]) + dist[1]
+        tau_z = (drag[1] + drag[3] - drag[0] - drag[2]
+                 - c.jr * (dw[0] - dw[1] + dw[2] - dw[3]) + dist[2])
+        out[4] = (c.iyy_izz * q * r + c.jr * omega_residual * q + tau_x) / c.ixx
+        out[5] = (c.izz_ixx * p * r - c.jr * omega_residual * p + tau_y) / c.iyy
+        out[6] = (c.ixx_iyy * p * q + tau_z) / c.izz
+        if not self.free_flight:
+            return out
+        force = models.drag_force
+        fx, fy = force[0] / c.mass, force[1] / c.mass
+        fz = (thrust[0] + thrust[1] + thrust[2] + thrust[3] + force[2]) / c.mass
+        out[11:14] = x[14:17]
+        # R(q) (fx, fy, fz): body force and thrust in the world frame.
+        out[14] = ((1.0 - 2.0 * (qy * qy + qz * qz)) * fx + 2.0 * (qx * qy - qw * qz) * fy
+                   + 2.0 * (qx * qz + qw * qy) * fz)
+        out[15] = (2.0 * (qx * qy + qw * qz) * fx + (1.0 - 2.0 * (qx * qx + qz * qz)) * fy
+                   + 2.0 * (qy * qz - qw * qx) * fz)
+        out[16] = (2.0 * (qx * qz - qw * qy) * fx + 2.0 * (qy * qz + qw * qx) * fy
+                   + (1.0 - 2.0 * (qx * qx + qy * qy)) * fz - c.gravity)
+        return out
+
+    def _measure(self) -> None:
+        """Take the IMU sample of the current step from the truth now (Simulation's snapshot)."""
+        assert self.realism is not None
+        self.realism.measure(self.steps, self.state[0:4].copy(), self.state[4:7].copy(),
+                             self.specific_force())
+
+    @property
+    def sensor_delay_line(self) -> bool:
+        """Whether the law sees the realism IMU's measurements (noise, estimate, delay)."""
+        return self.realism is not None and self.realism.has_imu
+
+    def measured_state(self) -> tuple[int, np.ndarray, np.ndarray]:
+        """
+        (stamp [ns], quaternions (4, N), body rates (3, N)) the law sees now.
+
+        Without the realism IMU the truth now (``time_ns``, the state's rows). With it the
+        last measurement out of the delay line, stamped with its measurement time, as the
+        scalar loop's ``take_due_states()[-1]``.
+        """
+        if not self.sensor_delay_line:
+            return self.time_ns, self.state[0:4], self.state[4:7]
+        models = self.realism
+        assert models is not None
+        models.release(self.steps)
+        if models.measurement is None:
+            raise ValueError(f'measured_state at step {self.steps}: no IMU sample is out of '
+                             f'the delay line yet (the first leaves at step '
+                             f'{models.delay_steps}; see measured_updates)')
+        m = models.measurement
+        return m.time_ns, m.orientation, m.angular_velocity
+
+    def take_due_measurements(self) -> list[BatchedMeasurement]:
+        """IMU samples of all vehicles whose delay has elapsed now, oldest first."""
+        assert self.realism is not None
+        return self.realism.release(self.steps)
+
+    def steps_to_next_measurement(self) -> int:
+        """Physics steps until the next IMU sample leaves the delay line (>= 1)."""
+        assert self.realism is not None
+        return self.realism.steps_to_next_release(self.steps)
+
+    def measured_updates(self, duration: float) -> int:
+        """
+        Start a closed-loop run of ``duration`` on the measured states; return its updates.
+
+        run_closed_loop's rule with the realism IMU: the plant holds the hover voltages until
+        the first sample leaves the delay line, then the law answers each release (one per
+        sample period) until ``duration`` after the start.
+        """
+        assert self.realism is not None and self.realism.has_imu
+        end = self.steps + self.steps_for(duration)
+        self.realism.release(self.steps)
+        if self.realism.measurement is None:
+            hold = self.realism.steps_to_next_release(self.steps)
+            self.advance_steps(np.tile(self.params.hover_voltage, (4, 1)), hold)
+        period = self.realism.period_steps
+        return max(0, -(-(end - self.steps) // period))
 
     def _update_rotor_factors(self) -> None:
         """Simulation._update_rotor_factors: b, d from the inflow, held for one step."""
@@ -474,7 +692,19 @@ class BatchedSimulation(StepClock):
         if self.free_flight:
             w = self.state[7:11]
             thrust = c.b * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2] + w[3] * w[3])
-            return np.stack([np.zeros(self.count), np.zeros(self.count), thrust / c.mass])
+            healthy = np.stack([np.zeros(self.count), np.zeros(self.count), thrust / c.mass])
+            models = self.realism
+            if models is None or not models.any_per_rotor:
+                return healthy
+            # Simulation.snapshot with the per-rotor derivative: sum(s w w) of the last
+            # step's thrust factors, and the drag force held over it.
+            scale = models.thrust_scale
+            thrust = c.b * ((scale[0] * w[0]) * w[0] + (scale[1] * w[1]) * w[1]
+                            + (scale[2] * w[2]) * w[2] + (scale[3] * w[3]) * w[3])
+            force = models.drag_force
+            rotor = np.stack([force[0] / c.mass, force[1] / c.mass,
+                              (thrust + force[2]) / c.mass])
+            return np.where(models.per_rotor, rotor, healthy)
         row = (2.0 * (qx * qz - qw * qy), 2.0 * (qy * qz + qw * qx),
                1.0 - 2.0 * (qx * qx + qy * qy))
         return np.stack([row[0] * c.gravity, row[1] * c.gravity, row[2] * c.gravity])

@@ -9,7 +9,9 @@ is a different file for the two), gains or fuzzy scales, initial attitude and ra
 reference and torque pulses; the clock, physics step and control period are common.
 
 Agreement with the scalar loop and speed: docs/BATCHED.md. Not covered: switching laws at
-run time (no cross-fade), the geometric law, the realism models.
+run time (no cross-fade), the geometric law. The realism models (per vehicle, through the
+plant) as run_closed_loop: with the realism IMU the law sees each measured state as it
+leaves the delay line, stamped with its measurement time (BatchedSimulation.measured_state).
 """
 
 from __future__ import annotations
@@ -71,13 +73,18 @@ class BatchedClosedLoop:
         self.weight = np.array([v.mass * v.gravity for v in controller_vehicles])
         self.tilt_compensation = tilt_compensation
         self.min_tilt_cosine = math.cos(max_tilt_compensation)
+        if plant.sensor_delay_line and plant.realism.period_steps != self.steps_per_control:
+            raise ValueError(f'realism IMU period {plant.realism.period_steps} physics steps: '
+                             f'must be the control period ({self.steps_per_control}): the '
+                             'law answers every IMU sample')
 
     def update(self) -> dict[str, Any]:
         """One control update at the plant's current time; returns what it computed."""
         plant = self.plant
-        t = plant.time_ns * 1e-9
-        angles = euler_from_quaternions(plant.state[0:4])
-        rates = plant.state[4:7]
+        # The truth now, or with the realism IMU the last measured state (its stamp).
+        time_ns, quaternions, rates = plant.measured_state()
+        t = time_ns * 1e-9
+        angles = euler_from_quaternions(quaternions)
         reference, reference_rates = self.reference.sample(t)
         cosines = (np.cos(angles[0]), np.cos(angles[1]))
         law = self.law
@@ -108,6 +115,8 @@ class BatchedClosedLoop:
         if unknown:
             raise ValueError(f'record: {unknown[0]!r}: allowed: {", ".join(RECORDS)}')
         count = round(duration / self.control_period)
+        if self.plant.sensor_delay_line:  # realism IMU: run_closed_loop's measured schedule
+            count = self.plant.measured_updates(duration)
         n = self.plant.count
         rows = {'angles': 3, 'rates': 3, 'reference': 3, 'reference_rates': 3, 'torque': 3,
                 'thrust': 1, 'voltages': 4, 'saturated': 1, 'rotor_speeds': 4}
@@ -142,7 +151,9 @@ class BatchedClosedLoop:
 def closed_loop_from_scenarios(scenarios: Sequence[Any],
                                plant_vehicles: Optional[Sequence[VehicleParameters]] = None,
                                controller_vehicles: Optional[Sequence[VehicleParameters]]
-                               = None, fuzzy_scales: Optional[Sequence[Any]] = None
+                               = None, fuzzy_scales: Optional[Sequence[Any]] = None,
+                               realism: Optional[Sequence[Any]] = None,
+                               vehicle_indices: Optional[Sequence[int]] = None
                                ) -> BatchedClosedLoop:
     """
     One batched loop flying each of ``scenarios`` (simulation.scenario.Scenario) as a vehicle.
@@ -151,6 +162,9 @@ def closed_loop_from_scenarios(scenarios: Sequence[Any],
     vehicles, gains, initial attitude, setpoint or trajectory and disturbance are each their
     own. ``plant_vehicles`` / ``controller_vehicles`` override the scenarios' files (e.g.
     randomised parameters); ``fuzzy_scales`` as in :class:`BatchedFuzzyLyapunovLaw`.
+    ``realism`` (one RealismConfig or None per vehicle) overrides the scenarios' ``realism:``
+    sections; ``vehicle_indices`` pick each vehicle's random streams (default 0..N-1: vehicle
+    k is the scalar plant with ``vehicle_index=k``).
     """
     from quad_msgs_util.vehicle_parameters import load_vehicle
     if not scenarios:
@@ -179,7 +193,10 @@ def closed_loop_from_scenarios(scenarios: Sequence[Any],
     plant = BatchedSimulation(plants, first.mode, first.physics_step,
                               initial_attitudes=[s.initial_attitude for s in scenarios],
                               disturbances=[[s.disturbance] if s.disturbance is not None
-                                            else [] for s in scenarios])
+                                            else [] for s in scenarios],
+                              realism=(list(realism) if realism is not None
+                                       else [s.realism for s in scenarios]),
+                              imu_rate=first.control_rate, vehicle_indices=vehicle_indices)
     setpoints = np.array([s.setpoint if s.setpoint is not None else (0.0, 0.0, 0.0)
                           for s in scenarios], dtype=np.float64).T
     built: dict[str, Any] = {}  # one trajectory object per distinct specification
