@@ -61,6 +61,7 @@ from quad_plant.plant_parameters import (check_value, CHECKED, PLANT_PARAMETERS,
                                          REALISM_PARAMETERS, SPECS)
 from quad_plant.plant_visualization import PlantVisualization, VisualizationOptions
 from quad_plant.realism import RealismConfigError
+from quad_plant.realism.battery import BatteryStateFields
 from quad_plant.realism.parameters import realism_from_parameters
 from quad_plant.simulation import PlantState, Simulation
 from quad_plant.supervisor import (cap_text, CommandDecision, PlantSupervisor,
@@ -76,7 +77,6 @@ LOG_THROTTLE = 2.0  # s between two log lines about the same kind of bad input
 SOURCES_PERIOD = 0.25  # s (wall) between two counts of the motor_command publishers
 UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'  # rmw's node name of an endpoint whose node is unknown
 BATTERY_TOPIC = 'battery'
-BATTERY_PERIOD_NS = 100_000_000  # simulated time between two BatteryState messages (10 Hz)
 #: Run-time parameters the supervisor reads.
 SUPERVISOR_PARAMETERS = ('command_timeout', 'lockstep_timeout', 'failsafe',
                          'multiple_command_sources')
@@ -158,7 +158,6 @@ class PlantNode(Node):
         self.battery_pub = (self.create_publisher(BatteryState, BATTERY_TOPIC, qos)
                             if self.realism is not None and self.realism.battery is not None
                             else None)
-        self.next_battery_ns = 0
         # Taken raw and read by quad_msgs_util.ros.cdr_codec, like the imu it sends.
         self.command_sub = self.create_subscription(
             JointState, topics.MOTOR_COMMAND, self._on_command_with_info, topics.command_qos(),
@@ -298,29 +297,13 @@ class PlantNode(Node):
         for event in realism.take_fault_events(self.sim.steps):
             self.get_logger().warning(event.message)
             self.supervisor.diagnostics_due = True
-        if self.battery_pub is not None and self.sim.time_ns >= self.next_battery_ns:
-            self.next_battery_ns = self.sim.time_ns + BATTERY_PERIOD_NS
-            self.battery_pub.publish(self._battery_state())
+        fields = realism.battery_due(self.sim.time_ns)  # every 0.1 s of simulated time
+        if fields is not None and self.battery_pub is not None:
+            self.battery_pub.publish(battery_state_message(
+                fields, time_from_nanoseconds(self.sim.time_ns) if self.lockstep
+                else self.get_clock().now().to_msg(), self.frame_id))
         if self.supervisor.diagnostics_due:
             self._publish_diagnostics()
-
-    def _battery_state(self) -> BatteryState:
-        """Return the pack's state as sensor_msgs/BatteryState, stamped like the states."""
-        assert self.realism is not None
-        fields = self.realism.battery_fields()
-        assert fields is not None
-        message = BatteryState()
-        message.header.stamp = (time_from_nanoseconds(self.sim.time_ns) if self.lockstep
-                                else self.get_clock().now().to_msg())
-        message.header.frame_id = self.frame_id
-        for name in ('voltage', 'temperature', 'current', 'charge', 'capacity',
-                     'design_capacity', 'percentage', 'power_supply_status',
-                     'power_supply_health', 'power_supply_technology', 'present', 'location',
-                     'serial_number'):
-            setattr(message, name, getattr(fields, name))
-        message.cell_voltage = list(fields.cell_voltage)
-        message.cell_temperature = list(fields.cell_temperature)
-        return message
 
     def _finished(self) -> bool:
         """Tell whether max_sim_time is reached; stop the plant (and the process if asked)."""
@@ -506,6 +489,21 @@ class PlantNode(Node):
     def summary(self) -> str:
         """One line for the log at shutdown."""
         return self.supervisor.summary(self.sim.time)
+
+
+def battery_state_message(fields: BatteryStateFields, stamp: Any,
+                          frame_id: str) -> BatteryState:
+    """Return the realism battery's state as sensor_msgs/BatteryState (in-process bags too)."""
+    message = BatteryState()
+    message.header.stamp = stamp
+    message.header.frame_id = frame_id
+    for name in ('voltage', 'temperature', 'current', 'charge', 'capacity', 'design_capacity',
+                 'percentage', 'power_supply_status', 'power_supply_health',
+                 'power_supply_technology', 'present', 'location', 'serial_number'):
+        setattr(message, name, getattr(fields, name))
+    message.cell_voltage = list(fields.cell_voltage)
+    message.cell_temperature = list(fields.cell_temperature)
+    return message
 
 
 def make_plant(**node_options: Any) -> PlantNode:

@@ -1,9 +1,10 @@
 """
 A realism scenario flown in-process and analysed as run_scenario does (issue #14).
 
-The bag's imu carries the noise model's covariances; the analysis reports the attitude jitter
-at steady state and, since the IMU noise is on, draws the Allan deviation of the recorded imu
-(the vehicle held level) and reads the white-noise density back near the configured one.
+The bag's imu carries the noise model's covariances and the bag has the battery topic the plant
+node would publish; the analysis reports the attitude jitter at steady state and the battery,
+and, since the IMU noise is on, draws the Allan deviation of the recorded imu (the vehicle held
+level) and reads the white-noise density back near the configured one.
 """
 
 from __future__ import annotations
@@ -23,16 +24,20 @@ def test_in_process_realism_bag_has_jitter_and_allan(tmp_path) -> None:
         'name': 'held_level', 'controller': 'pid', 'duration': 1.0,
         'setpoint_deg': [0.0, 0.0, 0.0], 'analysis': {'kind': 'step'},
         'realism': {'seed': 6, 'imu': {'gyroscope_noise_density': DENSITY,
-                                       'accelerometer_noise_density': 4.0e-3}}},
+                                       'accelerometer_noise_density': 4.0e-3},
+                    'battery': {'enabled': True}}},
         str(tmp_path / 'held_level.yaml'))
     bag = tmp_path / 'bag'
     run_in_process(scenario, str(bag))
     series = read_bag_series(bag)
     assert len(series.get('imu')) == 500
+    battery = series.get('battery')  # as the plant node publishes it: 10 Hz of simulated time
+    assert len(battery) == 10 and battery.t[0] == pytest.approx(0.002)
     results = analyse(scenario, str(bag), str(tmp_path))
     metrics = results['runs']['held_level']
     assert 0.0 < metrics['jitter']['roll']['attitude_rms'] < 1e-3  # noise-driven, small
     assert metrics['allan']['gyroscope']['noise_density'] == pytest.approx(DENSITY, rel=0.15)
     assert {'allan_gyroscope', 'allan_accelerometer'} <= set(results['figures'])
+    assert 11.0 < metrics['battery']['min_voltage'] < 12.6
     report = (tmp_path / 'report.md').read_text(encoding='utf-8')
     assert 'jitter.roll.attitude_rms [rad]' in report

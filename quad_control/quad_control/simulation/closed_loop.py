@@ -19,6 +19,7 @@ from typing import Callable, Optional
 from quad_control.attitude_controller import AttitudeController, ControlOutput
 from quad_control.measured_state import state_from_imu
 from quad_control.reference import AttitudeReference, ReferenceGenerator
+from quad_plant.realism.battery import BatteryStateFields
 from quad_plant.simulation import PlantState, Simulation
 
 
@@ -31,6 +32,8 @@ class ClosedLoopLog:
     outputs: list[ControlOutput] = field(default_factory=list)
     #: Diagonal variances (orientation, angular velocity, acceleration) of the imu messages.
     imu_variances: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    #: The realism battery's states as the plant node publishes them: (stamp [ns], values).
+    battery: list[tuple[int, BatteryStateFields]] = field(default_factory=list)
 
 
 def run_closed_loop(simulation: Simulation, controller: AttitudeController,
@@ -52,6 +55,8 @@ def run_closed_loop(simulation: Simulation, controller: AttitudeController,
         log.references.append(reference)
         log.outputs.append(output)
         simulation.advance_steps(output.voltages, steps_per_control)
+        if simulation.realism is not None:
+            _note_battery(simulation, log)
         if on_step is not None:
             on_step(index + 1, count)
     return log
@@ -75,6 +80,7 @@ def _run_measured(simulation: Simulation, controller: AttitudeController,
     if not states:  # the first sample is still in the delay line: hold the hover voltages
         simulation.advance_steps((simulation.hover_voltage,) * 4,
                                  simulation.steps_to_next_state())
+        _note_battery(simulation, log)
         states = simulation.take_due_states()
     index = 0
     while simulation.steps < end:
@@ -87,8 +93,16 @@ def _run_measured(simulation: Simulation, controller: AttitudeController,
         log.references.extend([reference] * len(states))
         log.outputs.extend([output] * len(states))
         simulation.advance_steps(output.voltages, simulation.steps_to_next_state())
+        _note_battery(simulation, log)
         states = simulation.take_due_states()
         index += 1
         if on_step is not None:
             on_step(min(index, total), total)
     return log
+
+
+def _note_battery(simulation: Simulation, log: ClosedLoopLog) -> None:
+    """Log the battery state the plant node would publish after this advance (if any)."""
+    fields = simulation.realism.battery_due(simulation.time_ns)  # type: ignore[union-attr]
+    if fields is not None:
+        log.battery.append((simulation.time_ns, fields))

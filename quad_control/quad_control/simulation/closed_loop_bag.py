@@ -12,6 +12,7 @@ from quad_msgs_util import interface as topics
 from quad_msgs_util.bag.bag_writer import BagWriter, offered_qos
 from quad_msgs_util.ros.cdr_codec import ImuEncoder, JointStateEncoder
 from quad_msgs_util.ros.conversions import time_from_nanoseconds, vector3_stamped, wrench_stamped
+from quad_plant.plant_node import battery_state_message, BATTERY_TOPIC
 from rclpy.serialization import serialize_message
 
 #: The topics a closed-loop log holds (types and QoS: the interface table).
@@ -52,6 +53,13 @@ def write_log_bag(log: ClosedLoopLog, path: str, frame_id: str = 'base_link') ->
             for topic, message in messages:
                 data = message if isinstance(message, bytes) else serialize_message(message)
                 writer.write('/' + topic, stamp_ns, data)
+        if log.battery:  # the realism battery, as the plant node publishes it
+            spec = topics.BY_NAME[BATTERY_TOPIC]
+            writer.add_topic('/' + BATTERY_TOPIC, spec.msgtype,
+                             [offered_qos(spec.qos.reliability, spec.qos.durability)])
+            for stamp_ns, fields in log.battery:
+                writer.write('/' + BATTERY_TOPIC, stamp_ns, serialize_message(
+                    battery_state_message(fields, time_from_nanoseconds(stamp_ns), frame_id)))
     finally:
         counts = writer.close()
     return counts

@@ -40,6 +40,8 @@ if TYPE_CHECKING:  # pragma: no cover - import cycle at run time
     from quad_plant.simulation import PlantState
 
 ONES = (1.0, 1.0, 1.0, 1.0)
+#: Simulated time between two BatteryState messages (10 Hz), in the node and in-process.
+BATTERY_PERIOD_NS = 100_000_000
 #: Wind steps drawn at once (WindField.series: the same numbers as one step at a time).
 WIND_BLOCK = 1000
 
@@ -105,6 +107,7 @@ class PlantRealism:
         # -- battery
         self.battery = Battery(config.battery) if config.battery.enabled else None
         self.limited_steps = 0
+        self._next_battery_ns = 0
         # -- wind and drag
         self.drag = config.drag
         self.aerodynamic = not config.drag.neutral
@@ -240,6 +243,19 @@ class PlantRealism:
     def battery_fields(self) -> Optional[BatteryStateFields]:
         """Return the BatteryState values now (None without a battery)."""
         return self.battery.state_fields() if self.battery is not None else None
+
+    def battery_due(self, time_ns: int) -> Optional[BatteryStateFields]:
+        """
+        Return the BatteryState values to publish after an advance to ``time_ns``, or None.
+
+        The first advance publishes, then every :data:`BATTERY_PERIOD_NS` of simulated time:
+        the plant node and the in-process loop call this after each advance, so their
+        ``battery`` messages are the same.
+        """
+        if self.battery is None or time_ns < self._next_battery_ns:
+            return None
+        self._next_battery_ns = time_ns + BATTERY_PERIOD_NS
+        return self.battery.state_fields()
 
     def status(self, step: int) -> dict[str, str]:
         """Key/values for /diagnostics: what is on, the battery, the faults."""
