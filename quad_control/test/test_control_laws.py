@@ -140,7 +140,16 @@ def pi_closed_form(times, target=0.2, gains=PI_GAINS):
     b = np.array([0.0, kr * ka / j, ki * ka]) * target
     inverse = np.linalg.inv(a)
     assert (-inverse @ b)[0] == pytest.approx(target, rel=1e-12)  # integral action: no offset
-    response = [(inverse @ (expm(a * t) - np.eye(3)) @ b)[0] for t in times]
+    # expm(a t) = V diag(exp(lambda t)) V^-1 (three distinct poles), vectorised over the
+    # times; checked against scipy's expm at a few of them (one expm per sample took ~30 s).
+    values, vectors = np.linalg.eig(a)
+    left = (inverse @ vectors)[0]
+    right = np.linalg.solve(vectors, b)
+    times = np.asarray(times, dtype=float)
+    response = (np.exp(np.outer(times, values)) @ (left * right)).real - (inverse @ b)[0]
+    for t in times[:: max(1, len(times) // 7)]:
+        assert (np.interp(t, times, response)
+                == pytest.approx((inverse @ (expm(a * t) - np.eye(3)) @ b)[0], abs=1e-12))
     poles = np.linalg.eigvals(a)
     # The characteristic polynomial is J s^3 + kr s^2 + (kr ka + ki) s + ki ka.
     assert np.allclose(np.sort_complex(poles),
