@@ -284,3 +284,37 @@ def test_fuzzy_scales_are_written_back_as_a_fuzzy_file(tmp_path):
     assert params == {'controller': 'fuzzy', 'fuzzy_file': files['tuned fuzzy rule base']}
     tuned = load_scenario(files['tuned scenario short_step'])
     assert tuned.controller == 'fuzzy' and tuned.fuzzy_file == files['tuned fuzzy rule base']
+
+
+def test_final_check_takes_only_a_whole_bag(tmp_path):
+    """Re-published lockstep samples are left out; a lost or a foreign sample is a problem."""
+    from quad_control.study.final_check import bag_problems, drop_republished
+    from quad_control.study.evaluation import ALL_RECORDS, vehicle_series
+    from quad_control.simulation.batched_closed_loop import closed_loop_from_scenarios
+    study = load_study(write_study(tmp_path))
+    scenario = study.scenarios[0]
+    log = closed_loop_from_scenarios([scenario]).run(scenario.duration, record=ALL_RECORDS)
+
+    def bag(repeat=None, change=False, drop=None):
+        series = vehicle_series(log, 0)
+        for found in series.series.values():
+            index = np.arange(len(found.t))
+            if repeat is not None:
+                index = np.insert(index, repeat + 1, repeat)
+            if drop is not None:
+                index = np.delete(index, drop)
+            found.t, found.t_recv = found.t[index], found.t_recv[index]
+            found.data = {k: v[index].copy() for k, v in found.data.items()}
+            if change:
+                for values in found.data.values():
+                    values[repeat + 1] += 1.0
+        return series
+
+    assert bag_problems(bag(), scenario) == {}
+    repeated = bag(repeat=70)
+    assert bag_problems(repeated, scenario) and drop_republished(repeated) == 4
+    assert bag_problems(repeated, scenario) == {}
+    other = bag(repeat=70, change=True)
+    assert drop_republished(other) == 0
+    assert 'samples more than 150' in bag_problems(other, scenario)['attitude']
+    assert bag_problems(bag(drop=10), scenario)['attitude'] == '1 of 150 samples missing'

@@ -73,6 +73,33 @@ class IncompleteBag(RuntimeError):
     """Every attempt's bag lacked samples; the message gives the counts."""
 
 
+def drop_republished(series: Any) -> int:
+    """
+    Remove repeated samples of a lockstep bag: same stamp and same values as the one before.
+
+    In lockstep the plant publishes its state again when no command came within
+    ``lockstep_timeout`` (a loaded machine) and the controller answers that copy too: one
+    more sample with the same stamp and values on every topic (seen: one at 29.814 s of a
+    30 s run). Returns how many were removed; the metrics are those of the run without them.
+    """
+    removed = 0
+    for found in list(series.series.values()):
+        t = np.asarray(found.t)
+        if len(t) < 2:
+            continue
+        same = np.flatnonzero(np.diff(t) == 0) + 1
+        same = [i for i in same if all(
+            np.array_equal(values[i], values[i - 1], equal_nan=True)
+            for values in found.data.values())]
+        if same:
+            keep = np.ones(len(t), dtype=bool)
+            keep[same] = False
+            found.t, found.t_recv = found.t[keep], found.t_recv[keep]
+            found.data = {k: v[keep] for k, v in found.data.items()}
+            removed += len(same)
+    return removed
+
+
 def bag_problems(series: Any, scenario: Scenario) -> dict[str, str]:
     """
     Return ``{topic: problem}`` of a run's bag; empty when the bag is the whole run.
@@ -129,6 +156,10 @@ def dds_metrics(scenario: Scenario, outdir: str, composed: bool = False,
         _clear_run(target)
         bag = ScenarioRun(scenario, target, lockstep=True, composed=composed).run()
         series = read_bag_series(bag)
+        repeated = drop_republished(series)
+        if repeated:
+            sys.stderr.write(f'final check: {target}: {repeated} re-published lockstep '
+                             'samples (same stamp, same values) left out\n')
         problems = bag_problems(series, scenario)
         if not problems:
             return scenario_metrics(series, scenario, controller), attempt
