@@ -134,9 +134,9 @@ class StopSignals:
     """
     The Python-level SIGINT/SIGTERM handler of :func:`run_nodes`: it records a stop.
 
-    Installed before ``rclpy.init()``, so rclpy's handlers chain to it. It never raises: a
-    stop is taken where start-up and spinning ask :meth:`requested`, never in the middle
-    of rclpy's or a node's code. While ``starting``, a second signal exits at once.
+    Installed before rclpy's handlers, so that they chain to it. It never raises: a stop is
+    taken where start-up and spinning look for it, never in the middle of rclpy's or a
+    node's code. While ``starting``, a second signal exits at once.
     """
 
     def __init__(self) -> None:
@@ -151,8 +151,8 @@ class StopSignals:
 
         A signal that lands in another thread (a DDS thread, say) trips Python's flag but
         may not make the main thread run the handler before it next checks for signals;
-        pthread_sigmask (changing nothing here) makes that check. rclpy's part of such a
-        signal (the context shut down, and the errors it causes) can come first.
+        pthread_sigmask (changing nothing here) makes that check. Without it a start-up
+        step could miss a signal whose effects it already sees.
         """
         signal.pthread_sigmask(signal.SIG_BLOCK, ())
         return self.received is not None
