@@ -34,6 +34,8 @@ class ClosedLoopLog:
     imu_variances: tuple[float, float, float] = (0.0, 0.0, 0.0)
     #: The realism battery's states as the plant node publishes them: (stamp [ns], values).
     battery: list[tuple[int, BatteryStateFields]] = field(default_factory=list)
+    #: At each fault start or end: (stamp [ns], the realism /diagnostics values, active faults).
+    fault_reports: list[tuple[int, dict[str, str], list[str]]] = field(default_factory=list)
 
 
 def run_closed_loop(simulation: Simulation, controller: AttitudeController,
@@ -56,7 +58,7 @@ def run_closed_loop(simulation: Simulation, controller: AttitudeController,
         log.outputs.append(output)
         simulation.advance_steps(output.voltages, steps_per_control)
         if simulation.realism is not None:
-            _note_battery(simulation, log)
+            _note_realism(simulation, log)
         if on_step is not None:
             on_step(index + 1, count)
     return log
@@ -80,7 +82,7 @@ def _run_measured(simulation: Simulation, controller: AttitudeController,
     if not states:  # the first sample is still in the delay line: hold the hover voltages
         simulation.advance_steps((simulation.hover_voltage,) * 4,
                                  simulation.steps_to_next_state())
-        _note_battery(simulation, log)
+        _note_realism(simulation, log)
         states = simulation.take_due_states()
     index = 0
     while simulation.steps < end:
@@ -93,7 +95,7 @@ def _run_measured(simulation: Simulation, controller: AttitudeController,
         log.references.extend([reference] * len(states))
         log.outputs.extend([output] * len(states))
         simulation.advance_steps(output.voltages, simulation.steps_to_next_state())
-        _note_battery(simulation, log)
+        _note_realism(simulation, log)
         states = simulation.take_due_states()
         index += 1
         if on_step is not None:
@@ -101,8 +103,18 @@ def _run_measured(simulation: Simulation, controller: AttitudeController,
     return log
 
 
-def _note_battery(simulation: Simulation, log: ClosedLoopLog) -> None:
-    """Log the battery state the plant node would publish after this advance (if any)."""
-    fields = simulation.realism.battery_due(simulation.time_ns)  # type: ignore[union-attr]
+def _note_realism(simulation: Simulation, log: ClosedLoopLog) -> None:
+    """
+    Log what the plant node reports after this advance.
+
+    The battery state when one is due, and at a fault's start or end the realism part of its
+    /diagnostics.
+    """
+    realism = simulation.realism
+    assert realism is not None
+    fields = realism.battery_due(simulation.time_ns)
     if fields is not None:
         log.battery.append((simulation.time_ns, fields))
+    if realism.take_fault_events(simulation.steps):
+        log.fault_reports.append((simulation.time_ns, realism.status(simulation.steps),
+                                  realism.active_faults(simulation.steps)))

@@ -7,6 +7,7 @@ and the two bags can be compared message by message.
 
 from __future__ import annotations
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from quad_control.simulation.closed_loop import ClosedLoopLog
 from quad_msgs_util import interface as topics
 from quad_msgs_util.bag.bag_writer import BagWriter, offered_qos
@@ -19,6 +20,23 @@ from rclpy.serialization import serialize_message
 WRITTEN = (topics.IMU, topics.ATTITUDE, topics.ROTOR_SPEEDS, topics.MOTOR_COMMAND,
            topics.ATTITUDE_REFERENCE, topics.CONTROL_EFFORT, topics.LYAPUNOV,
            topics.LYAPUNOV_RATE)
+
+
+def fault_diagnostics(stamp: object, values: dict[str, str],
+                      active: list[str]) -> DiagnosticArray:
+    """
+    Return the plant's /diagnostics at a fault's start or end, its realism keys only.
+
+    In-process there is no supervision to report; level and message follow the node's rule
+    (WARN while a fault is active, ``motor fault: ...``), so the analysis finds the events.
+    """
+    status = DiagnosticStatus(name='/plant: plant', level=bytes([1 if active else 0]),
+                              message='running' + (f'; motor fault: {"; ".join(active)}'
+                                                   if active else ''))
+    status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+    array = DiagnosticArray(status=[status])
+    array.header.stamp = stamp
+    return array
 
 
 def write_log_bag(log: ClosedLoopLog, path: str, frame_id: str = 'base_link') -> dict[str, int]:
@@ -53,6 +71,13 @@ def write_log_bag(log: ClosedLoopLog, path: str, frame_id: str = 'base_link') ->
             for topic, message in messages:
                 data = message if isinstance(message, bytes) else serialize_message(message)
                 writer.write('/' + topic, stamp_ns, data)
+        if log.fault_reports:  # fault starts and ends: the realism part of /diagnostics
+            spec = topics.BY_NAME[topics.DIAGNOSTICS]
+            writer.add_topic(topics.DIAGNOSTICS, spec.msgtype,
+                             [offered_qos(spec.qos.reliability, spec.qos.durability)])
+            for stamp_ns, values, active in log.fault_reports:
+                writer.write(topics.DIAGNOSTICS, stamp_ns, serialize_message(
+                    fault_diagnostics(time_from_nanoseconds(stamp_ns), values, active)))
         if log.battery:  # the realism battery, as the plant node publishes it
             spec = topics.BY_NAME[BATTERY_TOPIC]
             writer.add_topic('/' + BATTERY_TOPIC, spec.msgtype,
