@@ -517,6 +517,8 @@ class BatchedSimulation(StepClock):
             voltages = models.applied_voltages(step, held)
             if models.has_faults:
                 models.scales(step)
+            if models.any_per_rotor:
+                self._rotor_constants()
             x = self.state
             torque = self.disturbance
             if aerodynamic:
@@ -548,10 +550,6 @@ class BatchedSimulation(StepClock):
         stuck or capped), so its clamp is the identity and is left out.
         """
         c = self.params
-        models = self.realism
-        assert models is not None
-        torque_scale, thrust_scale, drag_scale = (models.torque_scale, models.thrust_scale,
-                                                  models.drag_scale)
         qx, qy, qz, qw, p, q, r = x[0], x[1], x[2], x[3], x[4], x[5], x[6]
         out[0] = 0.5 * (qw * p + qy * r - qz * q)
         out[1] = 0.5 * (qw * q + qz * p - qx * r)
@@ -559,13 +557,16 @@ class BatchedSimulation(StepClock):
         out[3] = -0.5 * (qx * p + qy * q + qz * r)
         w = x[7:11]
         square = w * w
-        d_i = c.d * drag_scale
-        # (s_i k_t/R (u - k_w w) - d_i load_gain w^2) / (r J)
-        dw = (torque_scale * c.electrical_gain * (u - c.back_emf * w)
-              - d_i * c.load_gain * square) * c.inverse_inertia
-        out[7:11] = dw
-        thrust = c.b * thrust_scale * square
-        drag = d_i * square
+        # (s_i k_t/R (u - k_w w) - d_i load_gain w^2) / (r J), s_i k_t/R and d_i load_gain
+        # computed once per step (_rotor_constants: the same products)
+        dw = out[7:11]
+        np.multiply(c.back_emf, w, out=dw)
+        np.subtract(u, dw, out=dw)
+        dw *= self._rotor_gain
+        dw -= self._rotor_drag_load * square
+        dw *= c.inverse_inertia
+        thrust = self._rotor_thrust * square
+        drag = self._rotor_drag * square
         w1, w2, w3, w4 = w[0], w[1], w[2], w[3]
         omega_residual = w2 + w4 - w1 - w3
         dist = self._torque_input
@@ -578,7 +579,7 @@ class BatchedSimulation(StepClock):
         out[6] = (c.ixx_iyy * p * q + tau_z) / c.izz
         if not self.free_flight:
             return out
-        force = models.drag_force
+        force = self.realism.drag_force  # type: ignore[union-attr]
         fx, fy = force[0] / c.mass, force[1] / c.mass
         fz = (thrust[0] + thrust[1] + thrust[2] + thrust[3] + force[2]) / c.mass
         out[11:14] = x[14:17]
@@ -590,6 +591,16 @@ class BatchedSimulation(StepClock):
         out[16] = (2.0 * (qx * qz - qw * qy) * fx + 2.0 * (qy * qz + qw * qx) * fy
                    + (1.0 - 2.0 * (qx * qx + qy * qy)) * fz - c.gravity)
         return out
+
+    def _rotor_constants(self) -> None:
+        """Per-rotor products of the step: s_i k_t/R, d_i = d q_i, d_i load_gain, b t_i."""
+        c = self.params
+        models = self.realism
+        assert models is not None
+        self._rotor_gain = models.torque_scale * c.electrical_gain
+        self._rotor_drag = c.d * models.drag_scale
+        self._rotor_drag_load = self._rotor_drag * c.load_gain
+        self._rotor_thrust = c.b * models.thrust_scale
 
     def _measure(self) -> None:
         """Take the IMU sample of the current step from the truth now (Simulation's snapshot)."""

@@ -90,6 +90,7 @@ class _NormalBlocks:
     def take(self) -> np.ndarray:
         """Return the next (draws, N) normals (zeros in the columns of other vehicles)."""
         if self._next >= self._block.shape[0]:
+            # Written column by column: measured faster than a contiguous fill and a transpose.
             block = np.zeros((self.rows, self.draws, self.vehicles))
             for g, k in zip(self.generators, self.columns):
                 block[:, :, k] = g.standard_normal((self.rows, self.draws))
@@ -138,8 +139,16 @@ class BatchedPlantRealism:
     # -- construction ------------------------------------------------------------------------
     def _build_faults(self, vehicles: Sequence[VehicleParameters]) -> None:
         n, dt = self.count, self.physics_step
-        self.schedules = [FaultSchedule(c.faults, dt) if c is not None and c.faults else None
+        # One schedule per distinct fault list (its scales are a function of the step only).
+        shared: dict[tuple, FaultSchedule] = {}
+        for c in self.configs:
+            if c is not None and c.faults and c.faults not in shared:
+                shared[c.faults] = FaultSchedule(c.faults, dt)
+        self.schedules = [shared[c.faults] if c is not None and c.faults else None
                           for c in self.configs]
+        self._schedule_columns = [(schedule, np.array([k for k, s in enumerate(self.schedules)
+                                                       if s is schedule]))
+                                  for schedule in shared.values()]
         self.faulty = np.array([s is not None for s in self.schedules])
         self.has_faults = bool(self.faulty.any())
         self.has_stuck = any(f.kind == 'stuck' for c in self.configs if c is not None
@@ -173,6 +182,7 @@ class BatchedPlantRealism:
             return
         fallback = next(p for p in packs if p is not None)
         one = [p if p is not None else fallback for p in packs]
+        self._all_battery = bool(self.battery.all())
         self._internal_resistance = _rows([p.internal_resistance for p in one])
         self._efficiency = _rows([p.efficiency for p in one])
         self._capacity = _rows([p.capacity for p in one])
@@ -193,6 +203,7 @@ class BatchedPlantRealism:
             slopes = [(ys[j + 1] - ys[j]) / (xs[j + 1] - xs[j]) for j in range(len(xs) - 1)]
             index = np.array(members) if len(members) < n else None
             self._ocv_groups.append((index, np.array(xs), np.array(ys), np.array(slopes)))
+        self._ocv = self._open_circuit_voltage(self.soc)  # at the present SoC (cached)
 
     def _build_aerodynamics(self, vehicles: Sequence[VehicleParameters]) -> None:
         n, dt = self.count, self.physics_step
@@ -209,46 +220,52 @@ class BatchedPlantRealism:
         self._ox, self._oy, self._oz = (_rows([d.centre_of_pressure[i] for d in drag])
                                         for i in range(3))
         hubs = [rotor_positions(v.arm_length, d.rotor_height) for v, d in zip(vehicles, drag)]
-        #: hub i, coordinate j: (N,) rows, as drag_wrench_scalar's plain floats.
-        self._hubs = [[_rows([h[i][j] for h in hubs]) for j in range(3)] for i in range(4)]
-        # -- wind: one WindField per vehicle (its constants and stationary start, drawn from
-        # its own generator), then that generator's next normals a block at a time.
-        fields: list[Optional[WindField]] = []
-        generators = []
+        #: coordinate j of the four hubs, (4, N), as drag_wrench_scalar's plain floats.
+        self._hubs = [np.array([[float(h[i][j]) for h in hubs] for i in range(4)])
+                      for j in range(3)]
+        # -- wind: one WindField per distinct wind config, over the generators of its vehicles
+        # (its constructor draws each vehicle's stationary start from that vehicle's stream,
+        # element-wise: the bits of a WindField of one), then each generator's next normals a
+        # block at a time.
+        groups: dict = {}
+        generators: list = [None] * n
         for k, c in enumerate(self.configs):
             if drags[k] is not None and c is not None and c.wind.enabled:
-                generator = model_generator(c.seed, self.vehicle_indices[k], 'wind')
-                fields.append(WindField(c.wind, dt, [generator]))
-                generators.append(generator)
-            else:
-                fields.append(None)
-                generators.append(None)
-        self.has_wind = any(f is not None for f in fields)
+                generators[k] = model_generator(c.seed, self.vehicle_indices[k], 'wind')
+                groups.setdefault(c.wind, []).append(k)
+        self.has_wind = bool(groups)
         if not self.has_wind:
             return
+        #: per vehicle: (its group's WindField, its row there), or None
+        fields: list = [None] * n
+        for config, members in groups.items():
+            field = WindField(config, dt, [generators[k] for k in members])
+            for row, k in enumerate(members):
+                fields[k] = (field, row)
         self.windy = np.array([f is not None for f in fields])
-        self.turbulent = np.array([f is not None and f.turbulent for f in fields])
+        self.turbulent = np.array([f is not None and f[0].turbulent for f in fields])
         # Still-air or gust-free vehicles: a constant wind (WindField.series' velocity).
         self._steady_wind = np.zeros((3, n))
+        velocities = {id(field): field.velocity for field, _ in filter(None, fields)}
         for k, f in enumerate(fields):
             if f is not None:
-                self._steady_wind[:, k] = f.velocity[0]
+                self._steady_wind[:, k] = velocities[id(f[0])][f[1]]
         self.wind_velocity = self._steady_wind.copy()
         self._has_gusts = bool(self.turbulent.any())
         if not self._has_gusts:
             return
-        turbulent = [f if f is not None and f.turbulent else None for f in fields]
-        template = next(f for f in turbulent if f is not None)
+        turbulent = [f if f is not None and f[0].turbulent else None for f in fields]
+        template = next(f for f in turbulent if f is not None)[0]
 
         def per_vehicle(get) -> np.ndarray:  # one constant of each vehicle's WindField
-            return _rows([get(f if f is not None else template) for f in turbulent])
+            return _rows([get(f[0] if f is not None else template) for f in turbulent])
 
-        # The attributes WindField._series_one reads (a test compares with the scalar wind).
+        # The attributes WindField._series_one reads (the tests compare with the scalar wind).
         self._phi = per_vehicle(lambda f: f._phi_u)
         self._noise_u = per_vehicle(lambda f: f._noise_u)
         self._gust_filters = []
         for name in ('_v', '_w'):
-            s = [(getattr(f if f is not None else template, name)) for f in turbulent]
+            s = [getattr(f[0] if f is not None else template, name) for f in turbulent]
             self._gust_filters.append({
                 'f00': _rows([g.step_factor[0, 0] for g in s]),
                 'f10': _rows([g.step_factor[1, 0] for g in s]),
@@ -264,11 +281,12 @@ class BatchedPlantRealism:
         for k, f in enumerate(turbulent):
             if f is None:
                 continue
-            self._mean[:, k] = f.mean
-            self._axes[:, :, k] = f.axes
-            self._u[k] = f._u[0]
-            self._xv1[k], self._xv2[k] = f._xv[0]
-            self._xw1[k], self._xw2[k] = f._xw[0]
+            field, row = f
+            self._mean[:, k] = field.mean
+            self._axes[:, :, k] = field.axes
+            self._u[k] = field._u[row]
+            self._xv1[k], self._xv2[k] = field._xv[row]
+            self._xw1[k], self._xw2[k] = field._xw[row]
         columns = np.flatnonzero(self.turbulent)
         self._wind_draws = _NormalBlocks([generators[k] for k in columns], columns,
                                          DRAWS_PER_STEP, n)
@@ -305,43 +323,46 @@ class BatchedPlantRealism:
                              '(give the others the delay too, or fly them in another batch)')
         self.sample_period = self.period_steps * dt
         self.white_sigma, self.walk_sigma, self.bias = (np.zeros((6, n)) for _ in range(3))
-        generators = []
-        noisy = []
+        # One ImuNoise per distinct IMU config over its vehicles' generators: it draws each
+        # vehicle's turn-on bias from that vehicle's stream (element-wise, as alone).
+        groups: dict = {}
         for k, c in enumerate(self.configs):
-            if not pipelines[k] or not c.imu.noisy:
-                continue
-            generator = model_generator(c.seed, self.vehicle_indices[k], 'imu')
-            noise = ImuNoise(c.imu, self.sample_period, [generator])  # draws the turn-on bias
-            self.white_sigma[:, k] = noise.white_sigma
-            self.walk_sigma[:, k] = noise.walk_sigma
-            self.bias[:, k] = noise.bias[0]
-            generators.append(generator)
-            noisy.append(k)
+            if pipelines[k] and c.imu.noisy:
+                groups.setdefault(c.imu, []).append(k)
+        streams_of: dict[int, np.random.Generator] = {}
+        for config, members in groups.items():
+            streams = [model_generator(self.configs[k].seed, self.vehicle_indices[k], 'imu')
+                       for k in members]
+            noise = ImuNoise(config, self.sample_period, streams)
+            self.white_sigma[:, members] = noise.white_sigma[:, None]
+            self.walk_sigma[:, members] = noise.walk_sigma[:, None]
+            self.bias[:, members] = noise.bias.T
+            streams_of.update(zip(members, streams))
+        noisy = sorted(streams_of)
+        generators = [streams_of[k] for k in noisy]
         self.noisy = np.zeros(n, dtype=bool)
         self.noisy[noisy] = True
         self.any_noisy = bool(noisy)
         self._imu_draws = _NormalBlocks(generators, np.array(noisy, dtype=int), IMU_DRAWS, n)
-        groups: dict[OrientationConfig, list[int]] = {}
+        estimators: dict[OrientationConfig, list[int]] = {}
         for k, c in enumerate(self.configs):
             if pipelines[k] and c.orientation.estimator == 'mahony':
-                groups.setdefault(c.orientation, []).append(k)
+                estimators.setdefault(c.orientation, []).append(k)
         self._estimators = [
             (np.array(members), MahonyFilter(config, initial_orientations[:, members].T))
-            for config, members in groups.items()]
+            for config, members in estimators.items()]
         self._last_sample: Optional[int] = None
 
     # -- per physics step ------------------------------------------------------------------
     def scales(self, step: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(torque, thrust, drag) factors (4, N) at ``step``, recomputed only at fault edges."""
         if self.has_faults and step > self._valid_until:
-            for k, schedule in enumerate(self.schedules):
-                if schedule is None:
-                    continue
+            for schedule, columns in self._schedule_columns:
                 found = schedule.scales(step)
-                self.torque_scale[:, k] = found.torque
-                self.thrust_scale[:, k] = found.thrust
-                self.drag_scale[:, k] = found.drag
-                self._stuck[:, k] = found.stuck
+                self.torque_scale[:, columns] = found.torque[:, None]
+                self.thrust_scale[:, columns] = found.thrust[:, None]
+                self.drag_scale[:, columns] = found.drag[:, None]
+                self._stuck[:, columns] = found.stuck[:, None]
             later = [edge for edge in self._edges if edge > step]
             self._valid_until = later[0] - 1 if later else math.inf  # type: ignore[assignment]
         return self.torque_scale, self.thrust_scale, self.drag_scale
@@ -405,19 +426,23 @@ class BatchedPlantRealism:
         tx = oy * b2 - oz * b1
         ty = oz * b0 - ox * b2
         tz = ox * b1 - oy * b0
-        kd, kz = self._kd, self._kz
-        for (hx, hy, hz), w in zip(self._hubs, x[7:11]):
-            lx = vx + q * hz - r * hy
-            ly = vy + r * hx - p * hz
-            lz = vz + p * hy - q * hx
-            mw = -w
-            gx, gy, gz = mw * kd * lx, mw * kd * ly, mw * kz * lz
-            fx = fx + gx
-            fy = fy + gy
-            fz = fz + gz
-            tx = tx + (hy * gz - hz * gy)
-            ty = ty + (hz * gx - hx * gz)
-            tz = tz + (hx * gy - hy * gx)
+        # the four hubs at once, (4, N) rows; the sums in hub order as the scalar loop
+        hx, hy, hz = self._hubs
+        lx = vx + q * hz - r * hy
+        ly = vy + r * hx - p * hz
+        lz = vz + p * hy - q * hx
+        mw = -x[7:11]
+        gx, gy, gz = mw * self._kd * lx, mw * self._kd * ly, mw * self._kz * lz
+        hub_tx = hy * gz - hz * gy
+        hub_ty = hz * gx - hx * gz
+        hub_tz = hx * gy - hy * gx
+        for i in range(4):
+            fx = fx + gx[i]
+            fy = fy + gy[i]
+            fz = fz + gz[i]
+            tx = tx + hub_tx[i]
+            ty = ty + hub_ty[i]
+            tz = tz + hub_tz[i]
         torque = np.stack([tx, ty, tz])
         if self.free_flight:
             force = np.stack([fx, fy, fz])
@@ -453,26 +478,30 @@ class BatchedPlantRealism:
         """Each pack delivers its motors' electrical power of the step (Battery.step_power_one)."""
         if not self.has_battery:
             return
-        torque = self.torque_scale if self.has_faults else None
-        power = None
-        for i in range(4):
-            u = voltages[i]
-            term = np.maximum(u * (u - self.back_emf * speeds[i]) / self.resistance, 0.0)
-            if torque is not None:  # a dead motor (open circuit) draws nothing
-                term = np.where(torque[i] > 0.0, term, 0.0)
-            power = term if power is None else power + term
+        u = voltages
+        # max(u (u - k_w r w) / R, 0) per motor, summed in motor order from 0.0
+        term = np.maximum(u * (u - self.back_emf * speeds) / self.resistance, 0.0)
+        if self.has_faults:  # a dead motor (open circuit) draws nothing
+            term = np.where(self.torque_scale > 0.0, term, 0.0)
+        power = term[0] + term[1] + term[2] + term[3]
         r = self._internal_resistance
         p = np.maximum(power, 0.0) / self._efficiency
-        ocv = self._open_circuit_voltage(self.soc)
+        ocv = self._ocv  # the open-circuit voltage at the present SoC (computed last step)
         discriminant = ocv * ocv - 4.0 * r * p
         overloaded = discriminant < 0.0
         with np.errstate(divide='ignore', invalid='ignore'):
             current = np.where(p > 0.0, 2.0 * p / (ocv + np.sqrt(np.maximum(discriminant, 0.0))),
                                0.0)
-            current = np.where(overloaded, ocv / (2.0 * r), current)
+            if overloaded.any():
+                current = np.where(overloaded, ocv / (2.0 * r), current)
         soc = np.minimum(np.maximum(self.soc - current * self.physics_step
                                     / (3600.0 * self._capacity), 0.0), 1.0)
-        voltage = self._open_circuit_voltage(soc) - current * r
+        self._ocv = self._open_circuit_voltage(soc)
+        voltage = self._ocv - current * r
+        if self._all_battery:
+            self.soc, self.battery_current, self.battery_voltage = soc, current, voltage
+            self.overloaded = overloaded
+            return
         on = self.battery
         self.soc = np.where(on, soc, self.soc)
         self.battery_current = np.where(on, current, 0.0)
