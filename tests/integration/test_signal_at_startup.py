@@ -14,6 +14,11 @@ a child process:
   construction, in the first spin), twice inside a constructor, and a second SIGINT inside
   ``destroy_node`` after a first one while spinning. Each hook prints that it fired, so a case
   cannot pass without its signal;
+- other thread: a signal while spinning that the kernel gives to a DDS thread (the main
+  thread blocks it): Python then runs its handler only at the main thread's next explicit
+  check, which used to be the close's first ``signal.signal()``: the old run_nodes raised
+  KeyboardInterrupt there (a traceback, the nodes never destroyed; 2 runs in 20), the
+  reverted f2d2c1d skipped the close silently and then ignored SIGINT and SIGTERM;
 - rclpy's handler: a SIGINT or SIGTERM while spinning must still shut the context down (rclpy's
   C handler did it, not our close): checked from inside ``destroy_node``. Without rclpy's
   handler a node whose main thread waits in rcl_wait ignores the signal (the failure mode of a
@@ -100,7 +105,7 @@ def run(module, HOOK, SIG, delay):
             time.sleep(0.2)
             print('still here after two signals', flush=True)
         rclpy.node.Node.__init__ = twice
-    if HOOK in ('in_spin', 'in_close', 'rclpy_handler'):
+    if HOOK in ('in_spin', 'in_close', 'rclpy_handler', 'other_thread'):
         make_executor = node_runtime.make_executor
 
         def hooked_make_executor(*args, **kwargs):
@@ -112,6 +117,9 @@ def run(module, HOOK, SIG, delay):
                     executor.spun = True
                     if HOOK == 'in_spin':
                         fire('in_spin')
+                    elif HOOK == 'other_thread':  # the kernel must give it to a DDS thread
+                        signal.pthread_sigmask(signal.SIG_BLOCK, {SIG})
+                        fire('other_thread')
                     else:
                         print('spinning', file=sys.stderr, flush=True)
                         threading.Timer(0.3, os.kill, (os.getpid(), SIG)).start()
@@ -121,6 +129,13 @@ def run(module, HOOK, SIG, delay):
         node_runtime.make_executor = hooked_make_executor
     if HOOK == 'in_close':
         wrap(rclpy.node.Node, 'destroy_node', 'in_close', before=True)
+    if HOOK == 'other_thread':
+        original_destroy_node = rclpy.node.Node.destroy_node
+
+        def destroyed(self):
+            print('node destroyed', flush=True)
+            return original_destroy_node(self)
+        rclpy.node.Node.destroy_node = destroyed
     if HOOK == 'rclpy_handler':
         original_destroy = rclpy.node.Node.destroy_node
 
@@ -188,13 +203,15 @@ HOOKED = [
     (CONTROLLER, 'in_executor', 'SIGINT'), (PLANT, 'in_spin', 'SIGTERM'),
     (CONTROLLER, 'twice', 'SIGINT'), (PLANT, 'in_close', 'SIGINT'),
     (PLANT, 'rclpy_handler', 'SIGINT'), (CONTROLLER, 'rclpy_handler', 'SIGTERM'),
+    (CONTROLLER, 'other_thread', 'SIGINT'), (PLANT, 'other_thread', 'SIGINT'),
+    (CONTROLLER, 'other_thread', 'SIGTERM'),
 ]
 #: Seconds after run_nodes began (its handler installed) for the timed sweep.
 DELAYS = (0.0, 0.002, 0.005, 0.01, 0.02, 0.03, 0.05, 0.08, 0.12, 0.2, 0.3, 0.45)
 TIMEOUT = 120.0  # s for all the cases of one test on a loaded 2-core machine
 #: What a clean stop may print: the nodes' own INFO/WARN log lines and the case's markers.
 ALLOWED = re.compile(r'^(\[(INFO|WARN)\] \[[0-9.]+\] \[[\w./]+\]: |handler installed$|'
-                     r'returned 0$|hook fired: |spinning$|still here)')
+                     r'returned 0$|hook fired: |spinning$|still here|node destroyed$)')
 
 
 def _run_all(ros_env: dict, tmp_path: Path, cases: list[tuple]) -> None:
@@ -218,6 +235,8 @@ def _run_all(ros_env: dict, tmp_path: Path, cases: list[tuple]) -> None:
             found.append('the hook did not fire')
         if hook == 'rclpy_handler' and 'context shut down by the signal: True' not in output:
             found.append("the signal did not shut the context down (rclpy's handler missing)")
+        if hook == 'other_thread' and 'node destroyed' not in output:
+            found.append('the close was skipped: the node was never destroyed')
         if hook == 'twice' and 'still here' in output:
             found.append('a second signal during start-up did not exit at once')
         strays = [line for line in output.splitlines()

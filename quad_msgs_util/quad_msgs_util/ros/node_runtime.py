@@ -192,9 +192,10 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Optional[Sequence[s
     bad ROS arguments or a start-up configuration error (one line, no traceback).
 
     ``farewell(node)`` gives a last line (a summary) for each node that spun; it is logged
-    under the node's logger name once the node is destroyed, so that it goes to the console
-    and the log file but not to /rosout, whose publisher the signal has already invalidated
-    (rcl printed "Failed to publish log message to rosout" for it before).
+    under the node's logger name once rclpy is shut down, so that it goes to the console and
+    never to /rosout: when rclpy's signal thread has shut the context down before the node
+    is destroyed, the node's rosout publisher cannot be removed, and rcl printed "Failed to
+    publish log message to rosout" for a line logged after the destruction.
 
     Several nodes in one process is ROS 2's manual composition: each stays a node of its own
     (name, parameters, topics), and the messages between them never wake another process.
@@ -244,13 +245,14 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Optional[Sequence[s
     finally:
         stop.close()
         _bound_the_close()
+        lines = [(node.get_logger().name, farewell(node) if farewell is not None and spun
+                  else '') for node in nodes]
         for node in nodes:
-            line = farewell(node) if farewell is not None and spun else ''
-            logger_name = node.get_logger().name
             node.destroy_node()
+        rclpy.try_shutdown()
+        for logger_name, line in lines:
             if line:
                 rclpy.logging.get_logger(logger_name).info(line)
-        rclpy.try_shutdown()
         faulthandler.cancel_dump_traceback_later()
     return code
 
