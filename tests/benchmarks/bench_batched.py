@@ -7,7 +7,9 @@ model), the paper's tracking reference (scenarios/paper_tracking_*.yaml), contro
 scenarios' 500 Hz: each control update is the law, the tilt-compensated thrust and the mixer
 with saturation, then two physics steps. One vehicle-step = one vehicle advanced by one
 physics step with its share of control updates. Also measured: the law run at every physics
-step (1 kHz, Lyapunov), and the plant alone.
+step (1 kHz, Lyapunov), the plant alone, and the Lyapunov loop with every realism model on
+(REALISM below: IMU noise and a 2 ms delay, battery, a motor fault, Dryden wind and drag; each
+vehicle its own streams), 1 process.
 
 Both cores: the vehicle axis is split over worker processes (multiprocessing, fork), each
 owning a BatchedClosedLoop of N / workers vehicles (vehicles are independent, so this is
@@ -48,9 +50,19 @@ N = 4096
 STEP = 1e-3
 TARGETS = {'lyapunov': (3e6, 1e7), 'fuzzy': (5e5, 2e6)}
 REPEATS = 3
+#: The realism row's models (scenario ``realism:`` section), seed 1, vehicle index = position.
+REALISM = {'seed': 1,
+           'imu': {'gyroscope_noise_density': 1.6968e-4, 'gyroscope_random_walk': 1.9393e-5,
+                   'accelerometer_noise_density': 2.0e-3, 'accelerometer_random_walk': 3.0e-3,
+                   'delay': 0.002},
+           'battery': {'enabled': True},
+           'faults': [{'kind': 'efficiency', 'motor': 2, 'start': 0.1, 'scale': 0.8}],
+           'wind': {'enabled': True, 'speed_20ft': 5.0},
+           'drag': {'body': [5.0e-3, 5.0e-3, 1.0e-2], 'rotor': [1.19e-4, 2.32e-4],
+                    'rotor_height': 0.02}}
 
 
-def _fleet(law: str, count: int, offset: int, rate: float = 500.0):
+def _fleet(law: str, count: int, offset: int, rate: float = 500.0, realism: bool = False):
     """Build a BatchedClosedLoop of ``count`` vehicles (vehicle indices from ``offset``)."""
     from dataclasses import replace
 
@@ -70,13 +82,18 @@ def _fleet(law: str, count: int, offset: int, rate: float = 500.0):
                 for f in rng.uniform(0.8, 1.2, (count, 4))]
     scenarios = [replace(scenario, initial_attitude=tuple(a))
                  for a in rng.uniform(-0.3, 0.3, (count, 3))]
+    if realism:
+        from quad_plant.realism import realism_from_mapping
+        config = realism_from_mapping(REALISM)
+        return closed_loop_from_scenarios(scenarios, vehicles, vehicles, realism=[config] * count,
+                                          vehicle_indices=range(offset, offset + count))
     return closed_loop_from_scenarios(scenarios, vehicles, vehicles)
 
 
 def _batched_job(law: str, count: int, offset: int, duration: float, what: str,
                  rate: float) -> Callable[[], tuple[float, float, int, float]]:
     """Build the work; return a callable that runs it and gives (start, end, vehicle-steps)."""
-    loop = _fleet(law, count, offset, rate)
+    loop = _fleet(law, count, offset, rate, realism=what == 'realism')
     loop.run(0.02)  # warm-up: first calls, caches
 
     def run() -> tuple[float, float, int, float]:
@@ -227,6 +244,7 @@ def collect(quick: bool = False) -> dict[str, Any]:
     measure('lyapunov_1khz.processes2', 'batched', 'lyapunov', 2, N, duration, rate=1000.0)
     measure('plant.processes1', 'batched', 'lyapunov', 1, N, duration, 'plant')
     measure('plant.processes2', 'batched', 'lyapunov', 2, N, duration, 'plant')
+    measure('lyapunov_realism.processes1', 'batched', 'lyapunov', 1, N, duration, 'realism')
     details['vehicle_steps_per_cpu_s'] = cpu
     per_step, rotorpy_error = _rotorpy_per_step(3 if quick else 8, 50 if quick else 200)
     rotorpy_rate = 1.0 / per_step if per_step == per_step else None
@@ -268,6 +286,14 @@ def collect(quick: bool = False) -> dict[str, Any]:
     rows.append(benchlib.row(
         'batched.lyapunov_1khz.vehicle_steps_per_s', 'batched lyapunov loop, law at 1 kHz',
         'steps/s', rates['lyapunov_1khz.processes2'], lower_is_better=False))
+    rows.append(benchlib.row(
+        'batched.lyapunov_realism.vehicle_steps_per_s',
+        'batched lyapunov loop, every realism model on, 1 process', 'steps/s',
+        rates['lyapunov_realism.processes1'], rates['lyapunov.processes1'],
+        'realism off, 1 process', lower_is_better=False,
+        note=(f'per CPU second {cpu["lyapunov_realism.processes1"]:,.0f} against '
+              f'{cpu["lyapunov.processes1"]:,.0f} off: IMU noise + 2 ms delay, battery, a '
+              'motor fault, Dryden wind and drag (REALISM)')))
     rows.append(benchlib.row(
         'batched.plant.vehicle_steps_per_s', 'batched plant alone (RK4 + motors), 2 processes',
         'steps/s', rates['plant.processes2'], rates['plant.processes1'], '1 process',

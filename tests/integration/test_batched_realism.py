@@ -22,6 +22,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from quad_control.attitude_controller import AttitudeController
 from quad_control.batched.lyapunov import BatchedLyapunovLaw
@@ -186,3 +187,15 @@ def test_bit_identical_when_numpy_uses_libm_transcendentals():
     done = subprocess.run([sys.executable, '-c', _BIT_IDENTICAL, str(Path(__file__).parent)],
                           env=env, capture_output=True, text=True, timeout=300, check=True)
     assert json.loads(done.stdout.strip().splitlines()[-1]) == [True, True]
+
+
+def test_loop_refuses_an_imu_rate_other_than_the_control_rate():
+    """The law answers every IMU sample (run_closed_loop's rule): the periods must agree."""
+    c = cases(1)
+    plant = BatchedSimulation([OS4], 'attitude', 1e-3, realism=[config(imu=NOISE)],
+                              imu_rate=250.0)
+    reference = BatchedReference(np.zeros((3, 1)), [None])
+    law = BatchedLyapunovLaw([OS4], [c[0]['gains']])
+    with pytest.raises(ValueError, match=r'realism IMU period 4 physics steps: must be the '
+                       r'control period \(2\)'):
+        BatchedClosedLoop(plant, [OS4], law, reference, 0.002)
