@@ -17,10 +17,52 @@ from dataclasses import dataclass, field
 from typing import Callable, Optional
 
 from quad_control.attitude_controller import AttitudeController, ControlOutput
-from quad_control.measured_state import state_from_imu
+from quad_control.input_guard import InputGuard
+from quad_control.measured_state import AttitudeState
 from quad_control.reference import AttitudeReference, ReferenceGenerator
+from quad_msgs_util.interface import ROTOR_NAMES
 from quad_plant.realism.battery import BatteryStateFields
 from quad_plant.simulation import PlantState, Simulation
+from quad_plant.supervisor import PlantSupervisor, SupervisorSettings
+
+
+class InProcessSupervision:
+    """
+    The nodes' supervision, unchanged, between the in-process plant and controller.
+
+    Each state goes through the controller's :class:`InputGuard` (as the node's imu callback
+    does) and each command through the plant's :class:`PlantSupervisor` in lockstep (as the
+    plant node's command callback does), so an in-process run applies exactly the checks and
+    the clamping a lockstep DDS run applies. Anything they refuse would stall a lockstep run
+    (the plant waits for a valid answer): here it is a RuntimeError naming the reason.
+    """
+
+    def __init__(self, simulation: Simulation) -> None:
+        motor = simulation.vehicle.motor
+        self.guard = InputGuard()
+        self.supervisor = PlantSupervisor('lockstep', ROTOR_NAMES, motor.voltage_min,
+                                          motor.voltage_max, simulation.hover_voltage,
+                                          SupervisorSettings(), 0.0)
+        self.supervisor.start(0.0)
+
+    def state(self, snapshot: PlantState) -> AttitudeState:
+        """Validate a published state as the controller's imu callback does; await its answer."""
+        self.supervisor.state_published(snapshot.time, snapshot.time_ns)
+        decision = self.guard.imu(snapshot.time_ns, tuple(snapshot.orientation),
+                                  tuple(snapshot.angular_velocity), 0, snapshot.time)
+        if not decision.accepted:
+            raise RuntimeError(f'in-process run: the controller refused a state: '
+                               f'{decision.rejection}')
+        return decision.value
+
+    def voltages(self, stamp_ns: int, voltages: tuple, time: float) -> tuple:
+        """Return the voltages the plant applies to the answer to the state ``stamp_ns``."""
+        decision = self.supervisor.on_command(time, stamp_ns, stamp_ns, ROTOR_NAMES, voltages,
+                                              time)
+        if not decision.step:
+            raise RuntimeError(f'in-process run: the plant did not step on the answer '
+                               f'({decision.outcome}: {self.supervisor.last_error})')
+        return decision.voltages
 
 
 @dataclass
@@ -47,16 +89,17 @@ def run_closed_loop(simulation: Simulation, controller: AttitudeController,
     steps_per_control = simulation.steps_for(control_period)
     count = round(duration / control_period)
     log = ClosedLoopLog()
+    supervision = InProcessSupervision(simulation)
     for index in range(count):
         snapshot = simulation.snapshot()
-        state = state_from_imu(snapshot.time_ns, snapshot.orientation,
-                               snapshot.angular_velocity)
+        state = supervision.state(snapshot)
         reference = references.sample(state.time)
         output = controller.update(state, reference)
         log.plant.append(snapshot)
         log.references.append(reference)
         log.outputs.append(output)
-        simulation.advance_steps(output.voltages, steps_per_control)
+        simulation.advance_steps(supervision.voltages(snapshot.time_ns, output.voltages,
+                                                      snapshot.time), steps_per_control)
         if simulation.realism is not None:
             _note_realism(simulation, log)
         if on_step is not None:
@@ -78,6 +121,7 @@ def _run_measured(simulation: Simulation, controller: AttitudeController,
     period = simulation.realism.imu.period_steps  # type: ignore[union-attr]
     total = max(1, -(-end // period))
     log = ClosedLoopLog(imu_variances=simulation.realism.imu_variances)  # type: ignore
+    supervision = InProcessSupervision(simulation)
     states = simulation.take_due_states()
     if not states:  # the first sample is still in the delay line: hold the hover voltages
         simulation.advance_steps((simulation.hover_voltage,) * 4,
@@ -87,14 +131,15 @@ def _run_measured(simulation: Simulation, controller: AttitudeController,
     index = 0
     while simulation.steps < end:
         snapshot = states[-1]
-        state = state_from_imu(snapshot.time_ns, snapshot.orientation,
-                               snapshot.angular_velocity)
+        state = supervision.state(snapshot)
         reference = references.sample(state.time)
         output = controller.update(state, reference)
         log.plant.extend(states)
         log.references.extend([reference] * len(states))
         log.outputs.extend([output] * len(states))
-        simulation.advance_steps(output.voltages, simulation.steps_to_next_state())
+        simulation.advance_steps(supervision.voltages(snapshot.time_ns, output.voltages,
+                                                      snapshot.time),
+                                 simulation.steps_to_next_state())
         _note_realism(simulation, log)
         states = simulation.take_due_states()
         index += 1
