@@ -1,5 +1,5 @@
 """
-docs/ARCHITECTURE.md lists every module and executable that exists, and nothing else.
+docs/ARCHITECTURE.md and the README tests table list what exists, and nothing else.
 
 Issue 11: "a newcomer can find where a behaviour lives from its name". The module tables are
 the map; this test keeps them in step with the tree (a new module without its row, or a row
@@ -49,3 +49,24 @@ def test_every_executable_is_listed() -> None:
         setup = (REPO / package / 'setup.py').read_text()
         for name in re.findall(r"^\s*'(\w+) = [\w.]+:main',$", setup, re.M):
             assert f'`{name}`' in listed, f'{package} executable {name}: not in ## Executables'
+
+
+def test_the_readme_tests_table_has_one_row_per_test_file() -> None:
+    # The README's "Tests" section lists every test file under its folder, and only those.
+    readme = (REPO / 'README.md').read_text()
+    section = readme[readme.index('## Tests\n'):readme.index('## Layout\n')]
+    problems = []
+    folders = [f'{package}/test' for package in PACKAGES] + [
+        'tests/integration', 'tests/reliability', 'tests/repository']
+    linters = {'test_flake8.py', 'test_pep257.py', 'test_package_xml.py'}
+    for folder in folders:
+        start = section.index(f'`{folder}/`:')
+        ends = [section.find(f'`{other}/`:') for other in folders]
+        end = min([i for i in ends if i > start] or [len(section)])
+        rows = set(re.findall(r'^\| `(test_\w+\.py)` \|', section[start:end], re.M))
+        files = {path.name for path in (REPO / folder).glob('test_*.py')} - linters
+        problems += [f'{folder}/{name}: no row in the README tests table'
+                     for name in sorted(files - rows)]
+        problems += [f'{folder}/{name}: a README row for a file that does not exist'
+                     for name in sorted(rows - files)]
+    assert not problems, '\n'.join(problems)
