@@ -606,7 +606,7 @@ class BatchedSimulation(StepClock):
         """Take the IMU sample of the current step from the truth now (Simulation's snapshot)."""
         assert self.realism is not None
         self.realism.measure(self.steps, self.state[0:4].copy(), self.state[4:7].copy(),
-                             self.specific_force())
+                             self.specific_force(), self.state[7:11].copy())
 
     @property
     def sensor_delay_line(self) -> bool:
@@ -632,6 +632,20 @@ class BatchedSimulation(StepClock):
                              f'{models.delay_steps}; see measured_updates)')
         m = models.measurement
         return m.time_ns, m.orientation, m.angular_velocity
+
+    def measured_truth(self) -> tuple[np.ndarray, np.ndarray]:
+        """
+        (quaternions (4, N), rotor speeds (4, N)): the truth at the measured state's instant.
+
+        What the scalar plant's measured PlantState keeps besides the IMU fields (its roll,
+        pitch, yaw and rotor speeds: the attitude and rotor_speeds topics); the truth now
+        without the realism IMU.
+        """
+        if not self.sensor_delay_line:
+            return self.state[0:4], self.state[7:11]
+        self.measured_state()
+        m = self.realism.measurement  # type: ignore[union-attr]
+        return m.true_orientation, m.rotor_speeds  # type: ignore[union-attr]
 
     def take_due_measurements(self) -> list[BatchedMeasurement]:
         """IMU samples of all vehicles whose delay has elapsed now, oldest first."""

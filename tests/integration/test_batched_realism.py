@@ -46,6 +46,7 @@ NOISE = {'gyroscope_noise_density': 3.4e-4, 'gyroscope_random_walk': 3.9e-5,
          'accelerometer_random_walk': 6.0e-3, 'accelerometer_turn_on_bias_sigma': 0.196}
 DRAG = {'body': [5.0e-3, 5.0e-3, 1.0e-2], 'rotor': [1.19e-4, 2.32e-4], 'rotor_height': 0.02}
 WIND = {'enabled': True, 'speed_20ft': 7.7, 'direction': 0.4}
+RECORDED = ('angles', 'measured_angles', 'rotor_speeds', 'voltages')
 
 
 def config(**sections):
@@ -54,7 +55,7 @@ def config(**sections):
 
 def scalar_loop(vehicle, realism, index, attitude, setpoint, gains, duration, law='lyapunov',
                 pulses=(), law_parameters=None, references=None):
-    """One vehicle's scalar run: the law's angles (K, 3), voltages (K, 4), final state."""
+    """One vehicle's scalar run: what the batched loop records (K, rows), final state."""
     sim = Simulation(vehicle, 'attitude', 1e-3, attitude, realism=realism, imu_rate=500.0,
                      vehicle_index=index)
     sim.disturbances = DisturbanceSchedule(list(pulses))
@@ -63,9 +64,13 @@ def scalar_loop(vehicle, realism, index, attitude, setpoint, gains, duration, la
         references = ReferenceGenerator()
         references.set_setpoint(*setpoint)
     log = run_closed_loop(sim, controller, references, duration, 0.002)
-    # what the law saw: the measured orientation (the truth without the IMU pipeline)
-    angles = np.array([euler_from_quaternion(*s.orientation) for s in log.plant])
-    return angles, np.array([o.voltages for o in log.outputs]), np.array(sim.state)
+    return {
+        # the truth at each measured state's instant (the attitude topic of its bag)
+        'angles': np.array([[s.roll, s.pitch, s.yaw] for s in log.plant]),
+        # what the law saw: the measured orientation (the truth without the IMU pipeline)
+        'measured_angles': np.array([euler_from_quaternion(*s.orientation) for s in log.plant]),
+        'rotor_speeds': np.array([s.rotor_speeds for s in log.plant]),
+        'voltages': np.array([o.voltages for o in log.outputs])}, np.array(sim.state)
 
 
 def batched_loop(cases, configs, indices, duration):
@@ -76,7 +81,7 @@ def batched_loop(cases, configs, indices, duration):
                                  [None] * len(cases))
     law = BatchedLyapunovLaw(vehicles, [c['gains'] for c in cases])
     loop = BatchedClosedLoop(plant, vehicles, law, reference, 0.002)
-    log = loop.run(duration, record=('angles', 'voltages'))
+    log = loop.run(duration, record=RECORDED)
     return log, plant
 
 
@@ -92,15 +97,24 @@ def cases(count):
     return out
 
 
+def assert_same_records(log, k, want) -> float:
+    """Vehicle k's records within 1e-9 (rad, V; rotor speeds relative) of the scalar run's."""
+    assert log['angles'].shape[0] == want['angles'].shape[0], k
+    gap = 0.0
+    for name in ('angles', 'measured_angles'):
+        gap = max(gap, float(np.abs(log[name][:, :, k] - want[name]).max()))
+    assert np.abs(log['voltages'][:, :, k] - want['voltages']).max() < 1e-9, k
+    assert np.abs(log['rotor_speeds'][:, :, k] - want['rotor_speeds']).max() < 1e-9 * 1e3, k
+    return gap
+
+
 def compare(cases, configs, indices, duration):
     log, plant = batched_loop(cases, configs, indices, duration)
     gaps = []
     for k, c in enumerate(cases):
-        angles, volts, state = scalar_loop(c['vehicle'], configs[k], indices[k], c['attitude'],
-                                           c['setpoint'], c['gains'], duration)
-        assert log['angles'].shape[0] == angles.shape[0], k
-        gaps.append(float(np.abs(log['angles'][:, :, k] - angles).max()))
-        assert np.abs(log['voltages'][:, :, k] - volts).max() < 1e-9, k
+        want, state = scalar_loop(c['vehicle'], configs[k], indices[k], c['attitude'],
+                                  c['setpoint'], c['gains'], duration)
+        gaps.append(assert_same_records(log, k, want))
         assert np.abs(plant.state[:, k] - state).max() < 1e-9, k
     assert max(gaps) < 1e-9, gaps
     return log, plant, gaps
@@ -134,6 +148,8 @@ def test_lyapunov_loop_on_delayed_and_estimated_states():
     log, _, _ = compare(cases(4), configs, [0, 1, 2, 3], 1.0)
     # held at hover for the delay: the first answer is to the sample of t = 0, at 4 ms
     assert log.times[0] == 0.0 and log['angles'].shape[0] == 498
+    # the law saw the Mahony estimate; the attitude record is the truth of the same instants
+    assert np.abs(log['measured_angles'][:, :, 1] - log['angles'][:, :, 1]).max() > 1e-5
 
 
 def test_batch_from_the_realism_scenario_file():
@@ -144,18 +160,17 @@ def test_batch_from_the_realism_scenario_file():
     scenario = replace(scenario, realism=replace(scenario.realism, faults=(fault,)))
     duration = 1.0
     loop = closed_loop_from_scenarios([scenario, scenario], vehicle_indices=[0, 3])
-    log = loop.run(duration, record=('angles', 'voltages'))
+    log = loop.run(duration, record=RECORDED)
     vehicle = load_vehicle(scenario.vehicle_file)
     for k, index in enumerate((0, 3)):
-        angles, volts, state = scalar_loop(
+        want, state = scalar_loop(
             vehicle, scenario.realism, index, scenario.initial_attitude, None, scenario.gains,
             duration, law='pid', law_parameters=scenario.law_parameters,
             references=scenario.references())
-        assert np.abs(log['angles'][:, :, k] - angles).max() < 1e-9
-        assert np.abs(log['voltages'][:, :, k] - volts).max() < 1e-9
+        assert assert_same_records(log, k, want) < 1e-9
         assert np.abs(loop.plant.state[:, k] - state).max() < 1e-9
     # two streams, two noises: the vehicles' measurements differ
-    assert np.abs(log['angles'][:, :, 0] - log['angles'][:, :, 1]).max() > 1e-6
+    assert np.abs(log['measured_angles'][:, :, 0] - log['measured_angles'][:, :, 1]).max() > 1e-6
 
 
 _BIT_IDENTICAL = r"""
@@ -172,9 +187,9 @@ c = t.cases(2)
 log, plant = t.batched_loop(c, configs, [0, 1], 0.6)
 same = []
 for k in range(2):
-    a, v, s = t.scalar_loop(c[k]['vehicle'], configs[k], k, c[k]['attitude'],
+    want, s = t.scalar_loop(c[k]['vehicle'], configs[k], k, c[k]['attitude'],
                             c[k]['setpoint'], c[k]['gains'], 0.6)
-    same.append(bool((log['angles'][:, :, k] == a).all() and (log['voltages'][:, :, k] == v).all()
+    same.append(bool(all((log[name][:, :, k] == want[name]).all() for name in t.RECORDED)
                      and (plant.state[:, k] == s).all()))
 print(json.dumps(same))
 """

@@ -36,7 +36,10 @@ BatchedLaw = Union[BatchedLyapunovLaw, BatchedFuzzyLyapunovLaw, BatchedLqrLaw, B
 BATCHED_LAWS = ('lyapunov', 'fuzzy', 'lqr', 'pid')
 #: What :meth:`BatchedClosedLoop.run` can record, one (K, rows, N) array each (K updates).
 RECORDS = ('angles', 'rates', 'reference', 'reference_rates', 'torque', 'thrust',
-           'voltages', 'saturated', 'rotor_speeds')
+           'voltages', 'saturated', 'rotor_speeds', 'measured_angles')
+# With the realism IMU 'angles' and 'rotor_speeds' are the truth at each measured state's
+# instant (the plant's attitude and rotor_speeds topics, run_closed_loop's log.plant), and
+# 'measured_angles' what the law saw; without it the two angle records are the same.
 
 
 @dataclass
@@ -85,6 +88,8 @@ class BatchedClosedLoop:
         time_ns, quaternions, rates = plant.measured_state()
         t = time_ns * 1e-9
         angles = euler_from_quaternions(quaternions)
+        true_angles = (euler_from_quaternions(plant.measured_truth()[0])
+                       if plant.sensor_delay_line else angles)
         reference, reference_rates = self.reference.sample(t)
         cosines = (np.cos(angles[0]), np.cos(angles[1]))
         law = self.law
@@ -105,7 +110,8 @@ class BatchedClosedLoop:
             signs = self.mixer.axis_saturation(thrust, u1, u2, u3, mixed)
             signs[2] = -signs[2]
             law.observe_saturation(signs)
-        return {'time': t, 'angles': angles, 'rates': rates, 'reference': reference,
+        return {'time': t, 'angles': angles, 'true_angles': true_angles, 'rates': rates,
+                'reference': reference,
                 'reference_rates': reference_rates, 'torque': torque, 'thrust': thrust,
                 'mixed': mixed}
 
@@ -119,7 +125,8 @@ class BatchedClosedLoop:
             count = self.plant.measured_updates(duration)
         n = self.plant.count
         rows = {'angles': 3, 'rates': 3, 'reference': 3, 'reference_rates': 3, 'torque': 3,
-                'thrust': 1, 'voltages': 4, 'saturated': 1, 'rotor_speeds': 4}
+                'thrust': 1, 'voltages': 4, 'saturated': 1, 'rotor_speeds': 4,
+                'measured_angles': 3}
         arrays = {name: np.empty((count, rows[name], n),
                                  dtype=bool if name == 'saturated' else np.float64)
                   for name in record}
@@ -127,7 +134,7 @@ class BatchedClosedLoop:
         steps = self.steps_per_control
         for k in range(count):
             if arrays:
-                rotor_speeds = self.plant.state[7:11].copy()
+                rotor_speeds = self.plant.measured_truth()[1].copy()
             out = self.update()
             times[k] = out['time']
             mixed = out['mixed']
@@ -141,6 +148,8 @@ class BatchedClosedLoop:
                 elif name == 'rotor_speeds':
                     array[k] = rotor_speeds
                 elif name == 'angles':
+                    array[k] = np.stack(out['true_angles'])
+                elif name == 'measured_angles':
                     array[k] = np.stack(out['angles'])
                 else:
                     array[k] = out[name]

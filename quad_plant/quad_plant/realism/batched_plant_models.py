@@ -72,6 +72,10 @@ class BatchedMeasurement:
     orientation: np.ndarray      # (4, N) measured (exact or Mahony) x, y, z, w
     angular_velocity: np.ndarray  # (3, N) measured gyro [rad/s]
     specific_force: np.ndarray    # (3, N) measured accelerometer [m/s^2]
+    #: The truth of the same instant (what the plant's attitude and rotor_speeds topics carry
+    #: with the sample, as the scalar plant's measured PlantState keeps roll, pitch, yaw).
+    true_orientation: np.ndarray  # (4, N)
+    rotor_speeds: np.ndarray      # (4, N) [rad/s]
 
 
 class _NormalBlocks:
@@ -530,8 +534,8 @@ class BatchedPlantRealism:
         return self.has_imu and step % self.period_steps == 0
 
     def measure(self, step: int, orientation: np.ndarray, angular_velocity: np.ndarray,
-                specific_force: np.ndarray) -> None:
-        """Take the sample of ``step`` from the truth (4, N), (3, N), (3, N); queue it."""
+                specific_force: np.ndarray, rotor_speeds: np.ndarray) -> None:
+        """Take the sample of ``step`` from the truth (4, N), (3, N), (3, N), (4, N); queue it."""
         if self._last_sample is not None and step <= self._last_sample:
             raise ValueError(f'step = {step}: must be > the previous sample step '
                              f'{self._last_sample}')
@@ -553,7 +557,8 @@ class BatchedPlantRealism:
                 estimate[:, members] = q.T
         self._last_sample = step
         self.line.append(BatchedMeasurement(step, round(step * self.physics_step * 1e9),
-                                            estimate, gyro.copy(), accel.copy()))
+                                            estimate, gyro.copy(), accel.copy(), orientation,
+                                            rotor_speeds))
 
     def release(self, step: int) -> list[BatchedMeasurement]:
         """Measurements whose delay has elapsed at ``step``, oldest first (kept: the last)."""
