@@ -33,9 +33,13 @@ def test_the_paper_file_stays_the_default():
 
 def test_partial_model_certificate(vehicle):
     """dV/dt <= 0 everywhere evaluated, no equilibrium but the origin; the paper's has a line."""
-    ours = certify_controller(load_fuzzy_controller_file(FROM_REST), vehicle, cells=60)
+    # Grid claims only: the per-cell bound (bound_depth) has no part in any assertion here;
+    # it is tested on both rule bases in test_rule_base_bounds.py.
+    ours = certify_controller(load_fuzzy_controller_file(FROM_REST), vehicle, cells=60,
+                              bound_depth=None)
     paper = certify_controller(load_fuzzy_controller_file(default_fuzzy_file()), vehicle,
-                               cells=60)
+                               cells=60, bound_depth=None)
+    assert all(cert.bound is None for cert in (*ours.values(), *paper.values()))
     for axis in ('roll', 'pitch', 'yaw'):
         cert = ours[axis]
         assert cert.decreasing and cert.outside.positive_points == 0, axis
