@@ -122,4 +122,8 @@ def test_full_plant_evidence_is_set_beside_the_check(tmp_path, capsys):
                  str(out)]) == 0
     assert 'full plant (short, 100 updates)' in capsys.readouterr().out
     assert json.loads(out.read_text())['full_plant']['updates'] == 100
-    assert main(['--cells', '20', '--scenario', str(tmp_path / 'none.yaml')]) == 2
+    # A missing scenario is exit 2 (the per-cell bound, which main computes first, is skipped:
+    # it has no part in this claim and would cost most of this file's time).
+    assert main(['--cells', '20', '--no-bounds', '--scenario', str(tmp_path / 'none.yaml')]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('certify: ') and 'none.yaml' in err and err.count('\n') == 1
