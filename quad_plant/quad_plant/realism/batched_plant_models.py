@@ -130,7 +130,7 @@ class BatchedPlantRealism:
         self.vehicle_indices = tuple(int(i) for i in vehicle_indices)
         on = [c is not None for c in self.configs]
         self.active = np.array(on)
-        self._build_faults(vehicles)
+        self._build_faults()
         self._build_battery(vehicles)
         self._build_aerodynamics(vehicles)
         self._build_imu(imu_rate, initial_orientations)
@@ -141,7 +141,7 @@ class BatchedPlantRealism:
         self.drag_force = np.zeros((3, n))
 
     # -- construction ------------------------------------------------------------------------
-    def _build_faults(self, vehicles: Sequence[VehicleParameters]) -> None:
+    def _build_faults(self) -> None:
         n, dt = self.count, self.physics_step
         # One schedule per distinct fault list (its scales are a function of the step only).
         shared: dict[tuple, FaultSchedule] = {}
