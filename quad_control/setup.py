@@ -34,9 +34,9 @@ setup(
     extras_require={'test': ['pytest']},
     entry_points={
         'console_scripts': [
-            'controller_node = quad_control.controller_node:main',
-            'example_position_controller = quad_control.examples.position_controller_node:main',
-            'attitude_sim = quad_control.simulation.attitude_sim:main',
+            'controller_node = quad_control.entry_points:controller_node',
+            'example_position_controller = quad_control.entry_points:example_position_controller',
+            'attitude_sim = quad_control.entry_points:attitude_sim',
             'setpoint = quad_control.cli.setpoint:main',
             'trajectory = quad_control.cli.trajectory:main',
             'run_scenario = quad_control.cli.run_scenario:main',

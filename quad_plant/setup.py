@@ -31,8 +31,8 @@ setup(
     extras_require={'test': ['pytest']},
     entry_points={
         'console_scripts': [
-            'plant_node = quad_plant.plant_node:main',
-            'lockstep_coordinator = quad_plant.lockstep_coordinator:main',
+            'plant_node = quad_plant.entry_points:plant_node',
+            'lockstep_coordinator = quad_plant.entry_points:lockstep_coordinator',
         ],
     },
 )

@@ -47,7 +47,7 @@ def test_every_executable_is_listed() -> None:
     listed = _section('## Executables')
     for package in PACKAGES:
         setup = (REPO / package / 'setup.py').read_text()
-        for name in re.findall(r"^\s*'(\w+) = [\w.]+:main',$", setup, re.M):
+        for name in re.findall(r"^\s*'(\w+) = [\w.]+:\w+',$", setup, re.M):
             assert f'`{name}`' in listed, f'{package} executable {name}: not in ## Executables'
 
 

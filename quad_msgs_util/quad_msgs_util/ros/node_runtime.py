@@ -29,9 +29,10 @@ Python-level handler, which runs when the main thread next executes Python code:
 thread blocked in ``rcl_wait`` never does, and the node ignores SIGINT. Here every
 ``signal.signal()`` comes before rclpy's handlers are installed or after spinning has ended.
 
-Not covered: the interpreter's own start-up and the executable's imports, before
-:func:`run_nodes` runs (Python's default handlers: a KeyboardInterrupt traceback for SIGINT,
-death by SIGTERM).
+The node executables' entry points (``quad_plant.entry_points``, ``quad_control.entry_points``)
+install the same handler before they import the node (0.4-3 s of imports here), so a signal
+during the imports is a clean stop too. Not covered: the interpreter's own start-up and the
+console-script wrapper's import of the entry point (milliseconds).
 """
 
 from __future__ import annotations
@@ -42,14 +43,15 @@ import functools
 import gc
 import math
 import os
-import signal
 import sys
 import time
-import warnings
 from typing import Any, Callable, Optional, Sequence
+import warnings
 
 from quad_msgs_util.ros.lean_executor import LeanExecutor
 from quad_msgs_util.ros.rclpy_compat import lean_executor_unsupported, RCLError
+from quad_msgs_util.ros.stop_signals import (STOP_SIGNALS, StopSignals,  # noqa: F401
+                                             take_early_stop_signals)
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
@@ -122,55 +124,10 @@ class ThrottledWarnings:
         self._node.get_logger().warning(text + more)
 
 
-#: The signals that stop a node (launch sends SIGINT, then SIGTERM).
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 #: Longest wait of one spin [s]: a stop recorded without rclpy's handler ends spinning this late.
 SPIN_PERIOD = 0.5
 #: Seconds a close may take before the process leaves anyway (exit code 1, stacks on stderr).
 CLOSE_TIMEOUT = 10.0
-
-
-class StopSignals:
-    """
-    The Python-level SIGINT/SIGTERM handler of :func:`run_nodes`: it records a stop.
-
-    Installed before rclpy's handlers, so that they chain to it. It never raises: a stop is
-    taken where start-up and spinning look for it, never in the middle of rclpy's or a
-    node's code. While ``starting``, a second signal exits at once.
-    """
-
-    def __init__(self) -> None:
-        self.received: Optional[int] = None
-        self.starting = True
-        for number in STOP_SIGNALS:
-            signal.signal(number, self._handle)
-
-    def requested(self) -> bool:
-        """
-        Say whether a stop signal has come, once every pending Python-level handler has run.
-
-        A signal that lands in another thread (a DDS thread, say) trips Python's flag but
-        may not make the main thread run the handler before it next checks for signals;
-        pthread_sigmask (changing nothing here) makes that check. Without it a start-up
-        step could miss a signal whose effects it already sees.
-        """
-        signal.pthread_sigmask(signal.SIG_BLOCK, ())
-        return self.received is not None
-
-    def _handle(self, number: int, frame: Any) -> None:
-        """Record the first signal; exit at once on another one during start-up."""
-        if self.received is None:
-            self.received = number
-        elif self.starting:
-            sys.stdout.flush()
-            sys.stderr.flush()
-            os._exit(0)
-
-    def close(self) -> None:
-        """From now on: SIGINT is ignored, SIGTERM ends the process at once."""
-        self.starting = False
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 class _Stop(Exception):
@@ -201,7 +158,9 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Optional[Sequence[s
     (name, parameters, topics), and the messages between them never wake another process.
     """
     try:
-        stop = StopSignals()
+        # The handler an entry point installed before its imports (it holds a signal that
+        # came during them), else a new one.
+        stop = take_early_stop_signals() or StopSignals()
     except KeyboardInterrupt:  # SIGINT before the handler was in place: nothing started yet
         return 0
     nodes: list[Node] = []
