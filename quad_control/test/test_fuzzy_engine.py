@@ -559,6 +559,13 @@ def _sk_grid(fs: FuzzySystem, es: np.ndarray, ds: np.ndarray, n_out: int = N_OUT
         for clause in rule.antecedents:
             strength = np.fmin(strength, memb[clause])
         levels[rule.consequent] = np.fmax(levels[rule.consequent], strength)
+    # Grid points with the same clip levels have the same aggregate: compute each distinct
+    # level vector once (the 101x101 grids have 2461 (roll), 4841 (yaw); the same numbers but
+    # for the last bit of the BLAS dot products, 1e-16 against a tolerance of 1e-9).
+    names = list(fs.output.sets)
+    distinct, back = np.unique(np.stack([levels[k] for k in names], axis=1), axis=0,
+                               return_inverse=True)
+    levels = dict(zip(names, distinct.T))
     y = np.linspace(*fs.output_range, n_out)
     mfs = {k: _sk_mf(mf, y) for k, mf in fs.output.sets.items()}
     # skfuzzy's centroid sums exact trapezoid areas and moments of the piecewise-linear set;
@@ -570,21 +577,24 @@ def _sk_grid(fs: FuzzySystem, es: np.ndarray, ds: np.ndarray, n_out: int = N_OUT
     w_moment = np.zeros_like(y)
     w_moment[:-1] += dx * (2.0 * y[:-1] + y[1:]) / 6.0
     w_moment[1:] += dx * (y[:-1] + 2.0 * y[1:]) / 6.0
-    out = np.empty(ee.size)
+    size = len(distinct)
+    out = np.empty(size)
     rows = 512
     agg = np.empty((rows, y.size))
     tmp = np.empty((rows, y.size))
-    for start in range(0, ee.size, rows):
-        n = min(rows, ee.size - start)
+    for start in range(0, size, rows):
+        n = min(rows, size - start)
         a, t = agg[:n], tmp[:n]
         a.fill(0.0)
         for k, mf in mfs.items():
+            if not levels[k][start:start + n].any():
+                continue                  # min(0, mu) = 0 adds nothing to the max
             np.fmin(levels[k][start:start + n, None], mf[None, :], out=t)
             np.fmax(a, t, out=a)
         area, moment = a @ w_area, a @ w_moment
         with np.errstate(invalid='ignore', divide='ignore'):
             out[start:start + n] = np.where(area > 0.0, moment / area, np.nan)
-    return out.reshape(ee.shape)
+    return out[back.ravel()].reshape(ee.shape)
 
 
 # scikit-fuzzy 0.5 itself calls np.maximum with a positional out argument (numpy 2 warns).
