@@ -318,3 +318,16 @@ def test_final_check_takes_only_a_whole_bag(tmp_path):
     assert drop_republished(other) == 0
     assert 'samples more than 150' in bag_problems(other, scenario)['attitude']
     assert bag_problems(bag(drop=10), scenario)['attitude'] == '1 of 150 samples missing'
+
+
+def test_table_law_parameters_reach_the_batched_law(tmp_path):
+    """An lqr study flies its table parameters: the cost is that of the scenario with them."""
+    study = load_study(write_study(tmp_path, STUDY.replace(
+        'parameters: {k1: [0.01, 0.5], k3: [0.1, 5.0]}',
+        'law: lqr\nparameters: {lqr.roll_q_angle: [1.0, 1000.0]}')))
+    costs, details = evaluation.evaluate(study, np.array([[2.0], [500.0]]))
+    assert costs[0] != costs[1]
+    scenario = replace(study.scenarios[0], controller='lqr',
+                       law_parameters={'lqr.roll_q_angle': 500.0})
+    alone = predicted_metrics(scenario)
+    assert details[1][0]['errors.roll.ise'] == alone['errors.roll.ise']
