@@ -197,6 +197,24 @@ def test_bounds_hold_at_sampled_points():
                     assert rate > 0.0
 
 
+def test_memoised_centroid_ranges_are_the_computed_ones():
+    """Cells that share a level vector share one centroid range, equal to a fresh computation."""
+    system = load_fuzzy_controller_file(PAPER)['yaw']
+    bounds = SystemBounds(system)
+    rng = random.Random(11)
+    calls = 0
+    for _ in range(40):
+        e0, d0 = rng.uniform(-1.3, 1.3), rng.choice([rng.uniform(-1.3, 1.3), 0.9, -0.9])
+        for width in (0.05, 0.002):      # cells on the flat parts repeat a level vector
+            box = ((e0, e0 + width), (d0, d0 + width))
+            low, high, fires = bounds.levels(box)
+            found = bounds.output_range(box)
+            calls += 1
+            assert found == bounds.output._centroid_range(low, high, not fires)
+            assert bounds.output.centroid_range(low, high, not fires) is found
+    assert 0 < len(bounds.output._ranges) < calls
+
+
 def test_certify_axis_carries_the_bound_in_text_and_json():
     """certify_axis adds the bound for a FuzzySystem; plain functions get none."""
     cert = certify_axis(linear_system(), 40.0, cells=20, bound_depth=3, bound_grid=8)

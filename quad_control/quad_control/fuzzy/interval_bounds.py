@@ -166,6 +166,11 @@ class OutputBounds:
         #: an output set with no positive part on the universe: firing it alone gives area 0
         self.empty_set = any(max(max(s.value(a), s.value(b)) for a, b, s in ps) <= 0.0
                              for ps in self.pieces)
+        #: centroid ranges already computed, by (low, high, may_not_fire): the range is a pure
+        #: function of the levels, and cells on flat or zero parts of the input sets share them
+        #: (certify's cells repeat a level vector 5 to 100 times)
+        self._ranges: dict[tuple[tuple[float, ...], tuple[float, ...], bool],
+                           tuple[float, float]] = {}
 
     def aggregate(self, levels: Sequence[float]) -> _Piecewise:
         """Pieces of max_k min(levels[k], mu_k) on the universe, with exact primitives."""
@@ -204,6 +209,15 @@ class OutputBounds:
     def centroid_range(self, low: Sequence[float], high: Sequence[float],
                        may_not_fire: bool) -> tuple[float, float]:
         """Enclosure of the centroid for levels in [low[k], high[k]] (default if may not fire)."""
+        key = (tuple(low), tuple(high), bool(may_not_fire))
+        found = self._ranges.get(key)
+        if found is None:
+            found = self._ranges[key] = self._centroid_range(low, high, may_not_fire)
+        return found
+
+    def _centroid_range(self, low: Sequence[float], high: Sequence[float],
+                        may_not_fire: bool) -> tuple[float, float]:
+        """Compute :meth:`centroid_range` (not memoised)."""
         lo, hi = self.lo, self.hi
         middle = 0.5 * (lo + hi)
         upper = self.aggregate(high)
