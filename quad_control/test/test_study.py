@@ -331,3 +331,29 @@ def test_table_law_parameters_reach_the_batched_law(tmp_path):
                        law_parameters={'lqr.roll_q_angle': 500.0})
     alone = predicted_metrics(scenario)
     assert details[1][0]['errors.roll.ise'] == alone['errors.roll.ise']
+
+
+def test_killed_monte_carlo_resumes_to_the_same_numbers(tmp_path):
+    """Draws are saved group by group; a run killed after one group resumes to the result."""
+    study = load_study(write_study(tmp_path, ROBUST + 'batch_size: 5\n'))
+    values = {'k1': 0.05, 'k3': 0.5}
+    whole = monte_carlo(study, values)
+    path = str(tmp_path / 'draws.jsonl')
+
+    def kill(done, total):
+        assert total == 3  # 12 draws in groups of 5
+        if done == 1:
+            raise Killed()
+    with pytest.raises(Killed):
+        monte_carlo(study, values, on_chunk=kill, results_path=path)
+    groups = []
+    resumed = monte_carlo(study, values, results_path=path,
+                          on_chunk=lambda done, total: groups.append(total))
+    assert groups == [2, 2]  # the 7 draws not saved, in groups of 5
+    assert resumed.metrics == whole.metrics
+    assert resumed.costs.tolist() == whole.costs.tolist()
+    assert resumed.failures == whole.failures
+    again = monte_carlo(study, values, results_path=path, on_chunk=lambda d, t: groups.append(t))
+    assert groups == [2, 2] and again.metrics == whole.metrics  # all 12 from the file
+    with pytest.raises(ResultsFileError):  # the draws of another study: refused
+        monte_carlo(replace(study, seed=4, digest='other'), values, results_path=path)

@@ -7,7 +7,8 @@
     monte_carlo study.yaml --params-file out/tune/x/tuned_parameters.yaml --draws 500
     monte_carlo study.yaml --set k1=0.2 --set k3=1.5 --worst 2 --rerun
 
-Writes into ``--out`` (default ``out/monte_carlo/<study name>``): ``report.md`` (success
+Writes into ``--out`` (default ``out/monte_carlo/<study name>``): ``draws.jsonl`` (the
+resumable results file: rerun the same command after a kill), ``report.md`` (success
 rate by the study's ``success`` criteria, failures by criterion, worst cases),
 ``distributions.png``, ``results.json`` (every draw and its metrics) and the ``--worst``
 highest-cost draws as scenario files with their drawn vehicle files; ``--rerun`` flies those
@@ -119,6 +120,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         sys.stderr.write(f'monte_carlo: {error}\n')
         return 2
     from quad_control.study.dask_runner import chunk_runner, DaskUnavailable
+    from quad_control.study.results_file import ResultsFileError
     try:
         runner = chunk_runner(args.scheduler, args.workers)
     except DaskUnavailable as error:
@@ -127,8 +129,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     try:
         return _run(study, values, args, runner,
                     'monte_carlo ' + ' '.join(shlex.quote(a) for a in raw))
+    except ResultsFileError as error:
+        sys.stderr.write(f'monte_carlo: {error}\n')
+        return 2
     except KeyboardInterrupt:
-        sys.stderr.write('\nmonte_carlo: interrupted\n')
+        sys.stderr.write('\nmonte_carlo: interrupted; rerun the same command to resume\n')
         return 130
     finally:
         if runner is not None:
@@ -147,7 +152,8 @@ def _run(study: Any, values: dict[str, float], args: argparse.Namespace, runner:
     bar = LineProgress(f'monte_carlo {study.name}', None, enabled=not args.quiet)
     started = time.monotonic()
     result = monte_carlo(study, values, args.draws, runner,
-                         lambda done, total: bar.update(done, f'of {total} batches'))
+                         lambda done, total: bar.update(done, f'of {total} batches'),
+                         results_path=os.path.join(out, 'draws.jsonl'))
     wall = time.monotonic() - started
     bar.close(f'{len(result.draws)} draws in {wall:.1f} s: success rate '
               f'{result.success_rate:.1%}')

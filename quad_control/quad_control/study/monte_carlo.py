@@ -11,6 +11,7 @@ that ``run_scenario`` flies over DDS.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import hashlib
 import math
 import os
 from pathlib import Path
@@ -22,6 +23,7 @@ import numpy as np
 
 from quad_control.study.evaluation import (ALL_RECORDS, cost_of, draw_set, drawn_scenario,
                                            drawn_vehicle, evaluate, with_parameters)
+from quad_control.study.results_file import candidate_key, ResultsFile
 from quad_control.study.scenario_files import write_case
 from quad_control.study.study_file import applies, Study
 import quad_msgs_util.vehicle_parameters as vehicle_parameters
@@ -68,8 +70,16 @@ def meets(metrics: Mapping[str, Any], bounds: Bounds) -> list[str]:
 
 def monte_carlo(study: Study, values: Mapping[str, float], draws: Optional[int] = None,
                 chunk_runner: Any = None,
-                on_chunk: Optional[Callable[[int, int], None]] = None) -> MonteCarloResult:
-    """Fly the study's robustness set (``draws`` overrides N) with the given constants."""
+                on_chunk: Optional[Callable[[int, int], None]] = None,
+                results_path: Optional[str] = None) -> MonteCarloResult:
+    """
+    Fly the study's robustness set (``draws`` overrides N) with the given constants.
+
+    With ``results_path`` every group of ``batch_size`` draws is appended to a results file
+    (:mod:`~quad_control.study.results_file`, keyed by the study, N, the constants and the
+    draw's index) as soon as it is flown: a killed run resumes with the draws not yet
+    there and gives the uninterrupted numbers. ``on_chunk(done, total)`` after each group.
+    """
     if study.robustness is None:
         raise ValueError(f'{study.path}: robustness: missing; monte_carlo draws from the '
                          'robustness set')
@@ -78,12 +88,35 @@ def monte_carlo(study: Study, values: Mapping[str, float], draws: Optional[int] 
         study = replace(study, robustness=replace(study.robustness, draws=int(draws)))
     sample = draw_set(study)
     x = np.array([[values[n] for n in study.names]], dtype=np.float64)
-    # everything a report has, so a worst case rerun over DDS is compared on every metric
-    _, details = evaluate(study, x, sample, chunk_runner, on_chunk, ALL_RECORDS)
+    # the draws depend on N (one stream per member, N values each), so N is in the digest
+    digest = hashlib.sha256(f'{study.digest}:monte_carlo:{len(sample)}'.encode()).hexdigest()
+    results = ResultsFile(results_path, digest, study.names) if results_path else None
+
+    def key(index: int) -> str:
+        return candidate_key(digest, [*x[0], float(index)])
+
     per_draw: list[dict[str, dict[str, Any]]] = [{} for _ in sample]
-    for run in details[0]:
-        metrics = {k: v for k, v in run.items() if k not in ('scenario', 'draw')}
-        per_draw[run['draw']][run['scenario']] = metrics
+    pending = []
+    for index in range(len(sample)):
+        entry = results.get(key(index)) if results is not None else None
+        if entry is None:
+            pending.append(index)
+        else:
+            per_draw[index] = entry['metrics']
+    group = max(1, study.batch_size)
+    groups = [pending[i:i + group] for i in range(0, len(pending), group)]
+    for done, indices in enumerate(groups, start=1):
+        # everything a report has, so a worst case rerun over DDS is compared on every metric
+        _, details = evaluate(study, x, [sample[i] for i in indices], chunk_runner, None,
+                              ALL_RECORDS)
+        for run in details[0]:
+            metrics = {k: v for k, v in run.items() if k not in ('scenario', 'draw')}
+            per_draw[indices[run['draw']]][run['scenario']] = metrics
+        if results is not None:
+            results.add([{'key': key(i), 'x': [float(v) for v in x[0]], 'draw': i,
+                          'metrics': per_draw[i]} for i in indices])
+        if on_chunk is not None:
+            on_chunk(done, len(groups))
     scenarios = {s.name: s for s in study.scenarios}
     costs = np.array([sum(cost_of(m, study.cost, study.missing_penalty, scenarios[s])
                           for s, m in d.items()) for d in per_draw])
