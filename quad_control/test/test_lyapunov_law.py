@@ -48,6 +48,7 @@ class VectorisedLaw:
 
     def __init__(self, law, references):
         self.kx, self.ky, self.kz = law.stiffness
+        self.stiffness = np.array(law.stiffness)
         self.damping = np.array(law.damping)
         self.references = references
         self.ref_roll, self.ref_pitch, self.ref_yaw = references.T
@@ -62,14 +63,19 @@ class VectorisedLaw:
         """Return tau = -W(eta)^T K e - D w as a (N, 3) array."""
         return np.stack(self.torque_components(x.T), axis=1)
 
-    def torque_components(self, rows):
-        """Return the three torque components from the six state rows."""
+    def torque_components(self, rows, trig=None):
+        """
+        Return the three torque components from the six state rows.
+
+        ``trig``: (sin roll, cos roll, cos pitch, tan pitch) if the caller has them already.
+        """
         phi, theta, psi, p, q, r = rows
         gx = self.kx * (phi - self.ref_roll)
         gy = self.ky * (theta - self.ref_pitch)
         gz = self.kz * ((psi - self.ref_yaw + math.pi) % (2.0 * math.pi) - math.pi)
-        sr, cr = np.sin(phi), np.cos(phi)
-        cp, tp = np.cos(theta), np.tan(theta)
+        if trig is None:
+            trig = np.sin(phi), np.cos(phi), np.cos(theta), np.tan(theta)
+        sr, cr, cp, tp = trig
         dx, dy, dz = self.damping
         return (-gx - dx * p,
                 -(sr * tp * gx + cr * gy + sr / cp * gz) - dy * q,
@@ -79,9 +85,8 @@ class VectorisedLaw:
         """V = 1/2 w^T I w + 1/2 e^T K e per run."""
         e = self.errors(x)
         w = x[:, 3:6]
-        return 0.5 * (self.kx * (w[:, 0] ** 2 + e[:, 0] ** 2)
-                      + self.ky * (w[:, 1] ** 2 + e[:, 1] ** 2)
-                      + self.kz * (w[:, 2] ** 2 + e[:, 2] ** 2))
+        # kx (p^2 + e_roll^2) + ky (...) + kz (...), summed in that order per run
+        return 0.5 * (self.stiffness * (w ** 2 + e ** 2)).sum(axis=1)
 
 
 def rigid_body_derivative(inertia, law):
@@ -90,16 +95,24 @@ def rigid_body_derivative(inertia, law):
     hz = ROTOR_MOMENTUM
 
     def derivative(x):
+        # The same operations as one call per term would do, the trigonometry computed once
+        # for the law and the kinematics, rows written into one (6, N) array, returned as
+        # its (N, 6) view (the next call's x.T is then contiguous rows).
         rows = x.T
         phi, theta, _, p, q, r = rows
-        tx, ty, tz = law.torque_components(rows)
         sr, cr = np.sin(phi), np.cos(phi)
+        cp, tp = np.cos(theta), np.tan(theta)
+        tx, ty, tz = law.torque_components(rows, (sr, cr, cp, tp))
         lift = q * sr + r * cr
         mx, my, mz = ixx * p, iyy * q, izz * r + hz        # I w + h_r
-        return np.stack((p + lift * np.tan(theta), q * cr - r * sr, lift / np.cos(theta),
-                         (tx - (q * mz - r * my)) / ixx,
-                         (ty - (r * mx - p * mz)) / iyy,
-                         (tz - (p * my - q * mx)) / izz), axis=1)
+        out = np.empty((6, len(p)))
+        out[0] = p + lift * tp
+        out[1] = q * cr - r * sr
+        out[2] = lift / cp
+        out[3] = (tx - (q * mz - r * my)) / ixx
+        out[4] = (ty - (r * mx - p * mz)) / iyy
+        out[5] = (tz - (p * my - q * mx)) / izz
+        return out.T
     return derivative
 
 
