@@ -14,8 +14,8 @@ Two scenarios: a held setpoint (roll 0.35 rad), bit-identical (max difference 0)
 both nodes composed in one ``attitude_sim`` process; and the paper
 trajectory sent by the ``trajectory`` executable (``--preset paper --duration 5``): 3e-15 against
 the trajectory as quad_control.cli.trajectory.build_trajectory builds it (time_from_start
-travels as integer nanoseconds, which moves some sample times by one ulp), and bit-identical against the
-trajectory as the controller decodes it from the message.
+travels as integer nanoseconds, which moves some sample times by one ulp), and bit-identical
+against the trajectory as the controller decodes it from the message.
 """
 
 from __future__ import annotations
