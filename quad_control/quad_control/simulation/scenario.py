@@ -29,7 +29,9 @@ ANALYSES = ('step', 'tracking')
 KEYS = {'name', 'description', 'vehicle', 'controller_vehicle', 'controller', 'gains',
         'fuzzy_file', 'mode', 'time_mode', 'physics_step', 'control_rate', 'duration',
         'initial_attitude_deg', 'setpoint_deg', 'trajectory', 'disturbance', 'analysis',
-        'paper', 'parameters', 'realism'}
+        'paper', 'parameters', 'realism', 'params_file'}
+#: What a ``params_file`` replaces: it names the law and its constants, in one place.
+PARAMS_FILE_KEYS = ('controller', 'gains', 'parameters', 'fuzzy_file')
 #: Initial roll and pitch may be anything the plant's quaternion model takes; setpoints
 #: and trajectories stay within this (the controller clamps them to max_tilt anyway).
 INITIAL_TILT_LIMIT = 180.0
@@ -139,6 +141,68 @@ def _triple(data: Mapping[str, Any], key: str, path: str, default: Any = None,
     return tuple(float(v) for v in value)
 
 
+def _with_params_file(data: Mapping[str, Any], path: str) -> dict[str, Any]:
+    """
+    Return ``data`` with ``params_file`` read: a ROS 2 parameters file of the controller.
+
+    The file ``tune`` writes and ``controller_node --ros-args --params-file`` takes (one node
+    section, ``/**`` or the controller's name, holding ``ros__parameters``): ``controller``,
+    ``k1``-``k3``, ``fuzzy_file`` (relative to the parameters file) and the law tables'
+    dotted names become the scenario's ``controller``, ``gains``, ``fuzzy_file`` and
+    ``parameters``, so a tuned file flies as written. Any other parameter is refused: a
+    scenario has no place for it, and dropping it silently would fly something else.
+    """
+    value = data['params_file']
+    if not isinstance(value, str) or not value:
+        raise _fail(path, 'params_file', f'{value!r} must be a path')
+    clash = [key for key in PARAMS_FILE_KEYS if key in data]
+    if clash:
+        raise _fail(path, 'params_file', f'cannot be combined with {", ".join(clash)} (the '
+                    'parameters file names the law and its constants)')
+    file = os.path.normpath(os.path.join(os.path.dirname(path), value))
+    where = f'params_file {value}'
+    content = read_yaml(file, 'parameters', ScenarioError)
+    sections = ([v for v in content.values() if isinstance(v, Mapping)]
+                if isinstance(content, Mapping) else [])
+    if len(sections) != 1 or not isinstance(sections[0].get('ros__parameters'), Mapping):
+        raise _fail(path, where, 'must hold one node section with ros__parameters '
+                    '(/**: {ros__parameters: {...}})')
+    flat: dict[str, Any] = {}
+
+    def flatten(prefix: str, mapping: Mapping[str, Any]) -> None:
+        for key, item in mapping.items():
+            if isinstance(item, Mapping):
+                flatten(f'{prefix}{key}.', item)
+            else:
+                flat[f'{prefix}{key}'] = item
+    flatten('', sections[0]['ros__parameters'])
+    out = {k: v for k, v in data.items() if k != 'params_file'}
+    gains = [0.05, 0.05, 0.5]
+    law_parameters = {}
+    for name, item in flat.items():
+        if name == 'controller':
+            out['controller'] = item
+        elif name in ('k1', 'k2', 'k3'):
+            gains[int(name[1]) - 1] = item
+        elif name == 'fuzzy_file':
+            if not isinstance(item, str):
+                raise _fail(path, f'{where}: fuzzy_file', f'{item!r} must be a path')
+            out['fuzzy_file'] = (item if not item or os.path.isabs(item) or
+                                 (not item.endswith('.yaml') and os.sep not in item)
+                                 else os.path.normpath(os.path.join(os.path.dirname(file),
+                                                                    item)))
+        elif name.split('.', 1)[0] in TABLE_LAWS and '.' in name:
+            law_parameters[name] = item
+        else:
+            raise _fail(path, where, f'parameter {name!r} is not one a scenario takes '
+                        '(controller, k1, k2, k3, fuzzy_file, ' +
+                        ', '.join(f'{law}.*' for law in TABLE_LAWS) + ')')
+    out['gains'] = gains
+    if law_parameters:
+        out['parameters'] = law_parameters
+    return out
+
+
 def _fuzzy_path(value: str, path: str) -> str:
     """Resolve a rule-base name shipped with quad_control, or a path relative to the scenario."""
     if value.endswith('.yaml') or os.sep in value:
@@ -172,6 +236,8 @@ def scenario_from_mapping(data: Any, path: str) -> Scenario:
     unknown = sorted(set(data) - KEYS)
     if unknown:
         raise _fail(path, unknown[0], f'unknown key; allowed: {", ".join(sorted(KEYS))}')
+    if 'params_file' in data:
+        data = _with_params_file(data, path)
     name = data.get('name', os.path.splitext(os.path.basename(path))[0])
     if not isinstance(name, str) or not name or '/' in name:
         raise _fail(path, 'name', f'{name!r} must be a non-empty string without /')
