@@ -141,11 +141,18 @@ def test_segment_primitives_integrate_the_formula(mf) -> None:
                 assert (f, m) == pytest.approx(seg.primitives(x), rel=1e-12, abs=1e-15)
 
 
-def _dense_centroid(sets, lo, hi, levels, n=200001):
+def _dense_samples(sets, lo, hi, n=200001):
+    """Each set's membership at n points of [lo, hi], one scalar call per point."""
     y = np.linspace(lo, hi, n)
+    return y, [np.array([mf(v) for v in y]) for mf in sets]
+
+
+def _dense_centroid(samples, levels):
+    """Trapezoid-rule centroid of max_k min(levels[k], mu_k) on the sampled memberships."""
+    y, memberships = samples
     agg = np.zeros_like(y)
-    for mf, h in zip(sets, levels):
-        agg = np.maximum(agg, np.minimum(h, np.array([mf(v) for v in y])))
+    for mu, h in zip(memberships, levels):
+        agg = np.maximum(agg, np.minimum(h, mu))
     return float(np.trapezoid(agg * y, y) / np.trapezoid(agg, y))
 
 
@@ -156,10 +163,11 @@ def test_exact_centroid_matches_dense_integration_for_generic_sets(seed: int) ->
             Gaussian(0.35, 0.05), SShape(0.4, 1.3)]
     exact = ExactCentroid(sets, -1.0, 1.0)
     rng = random.Random(seed)
+    samples = _dense_samples(sets, -1.0, 1.0, n=40001)     # the sets do not change: once
     for _ in range(3):
         levels = [rng.choice([0.0, rng.random(), 1.0]) for _ in sets]
         levels[rng.randrange(len(sets))] = rng.random()
-        ref = _dense_centroid(sets, -1.0, 1.0, levels, n=40001)
+        ref = _dense_centroid(samples, levels)
         assert exact.centroid(levels) == pytest.approx(ref, abs=2e-8)
 
 
@@ -179,12 +187,11 @@ def test_engine_with_many_output_sets_uses_lazy_terms() -> None:
         'rules': [f'if x is s{k} then y is o{(3 * k) % n}' for k in range(n)]}}}
     fs = parse_fuzzy_systems(data)['s']
     assert fs.centroid.table is None
-    sets = list(fs.output.sets.values())
+    samples = _dense_samples(list(fs.output.sets.values()), -1.0, 1.0, n=40001)
     for x in (-0.95, -0.4, 0.05, 0.33, 0.8):
         levels = list(fs.clip_levels(x).values())
         assert sum(h > 0.0 for h in levels) >= 2
-        assert fs.evaluate(x) == pytest.approx(_dense_centroid(sets, -1.0, 1.0, levels,
-                                                               n=40001), abs=2e-8)
+        assert fs.evaluate(x) == pytest.approx(_dense_centroid(samples, levels), abs=2e-8)
 
 
 # ---------------------------------------------------------------------------------------------
