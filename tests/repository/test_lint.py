@@ -1,5 +1,9 @@
 """
-Code style: ament_flake8 and ament_pep257 (from PyPI) over the packages, tests/, tools/.
+Code style: ament_flake8 and ament_pep257 (from PyPI) over tests/ and tools/.
+
+The three packages are linted by their own test/test_flake8.py and test_pep257.py (as
+``colcon test`` runs them, and make test runs each package's test/); linting them here again
+cost about 20 s of CPU for nothing. ``make lint`` still lints everything with these rules.
 
 ament_flake8 runs with the repo's .flake8 (the ament_flake8 rules: line length 99, google
 import order, single quotes, builtins, comprehensions, docstrings). ament_pep257 runs with its
@@ -15,7 +19,7 @@ import pytest
 
 REPO_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 LINT_PATHS = [os.path.join(REPO_ROOT, p)
-              for p in ('quad_plant', 'quad_control', 'quad_msgs_util', 'tests', 'tools')]
+              for p in ('tests', 'tools')]
 FLAKE8_CONFIG = os.path.join(REPO_ROOT, '.flake8')
 
 
