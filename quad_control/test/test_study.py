@@ -67,7 +67,7 @@ BAD = [
      'robustness.quantile: missing'),
     ('robustness: {draws: 4, inertia: {uniform: [0.7, 1.3]}}', 'robustness.inertia: '),
     ('success: {step.roll.overshoot_pct: {below: 3}}', 'success.step.roll.overshoot_pct: '),
-    ('law: geometric', "law: 'geometric': must be one of lyapunov, fuzzy, lqr, pid"),
+    ('law: mpc', "law: 'mpc': must be one of lyapunov, fuzzy, lqr, pid, geometric"),
     ('seed: -1', 'seed: -1: must be an integer'),
     ('optimizer: {popsize: 0}', 'optimizer.popsize: 0: must be an integer in [1, 1000]'),
     ('optimizer: {strategy: best2bin}', 'optimizer.strategy: unknown key'),

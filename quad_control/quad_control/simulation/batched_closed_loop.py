@@ -9,7 +9,7 @@ is a different file for the two), gains or fuzzy scales, initial attitude and ra
 reference and torque pulses; the clock, physics step and control period are common.
 
 Agreement with the scalar loop and speed: docs/BATCHED.md. Not covered: switching laws at
-run time (no cross-fade), the geometric law. The realism models (per vehicle, through the
+run time (no cross-fade), body-rate references. The realism models (per vehicle, through the
 plant) as run_closed_loop: with the realism IMU the law sees each measured state as it
 leaves the delay line, stamped with its measurement time (BatchedSimulation.measured_state).
 """
@@ -23,6 +23,7 @@ from typing import Any, Optional, Sequence, Union
 import numpy as np
 
 from quad_control.batched.fuzzy_lyapunov import BatchedFuzzyLyapunovLaw
+from quad_control.batched.geometric import BatchedGeometricLaw
 from quad_control.batched.lqr import BatchedLqrLaw
 from quad_control.batched.lyapunov import BatchedLyapunovLaw
 from quad_control.batched.mixer import BatchedMixer
@@ -31,9 +32,10 @@ from quad_control.batched.reference import BatchedReference
 from quad_msgs_util.vehicle_parameters import VehicleParameters
 from quad_plant.batched_dynamics import BatchedSimulation, euler_from_quaternions
 
-BatchedLaw = Union[BatchedLyapunovLaw, BatchedFuzzyLyapunovLaw, BatchedLqrLaw, BatchedPidLaw]
-#: The laws the batched core has (geometric, of attitude_controller.LAWS, is not batched).
-BATCHED_LAWS = ('lyapunov', 'fuzzy', 'lqr', 'pid')
+BatchedLaw = Union[BatchedLyapunovLaw, BatchedFuzzyLyapunovLaw, BatchedLqrLaw, BatchedPidLaw,
+                   BatchedGeometricLaw]
+#: The laws the batched core has: every law of attitude_controller.LAWS.
+BATCHED_LAWS = ('lyapunov', 'fuzzy', 'lqr', 'pid', 'geometric')
 #: What :meth:`BatchedClosedLoop.run` can record, one (K, rows, N) array each (K updates).
 RECORDS = ('angles', 'rates', 'reference', 'reference_rates', 'torque', 'thrust',
            'voltages', 'saturated', 'rotor_speeds', 'measured_angles')
@@ -95,6 +97,9 @@ class BatchedClosedLoop:
         law = self.law
         if isinstance(law, BatchedPidLaw):
             torque = law.torques(angles, rates, reference, reference_rates, cosines, time=t)
+        elif isinstance(law, BatchedGeometricLaw):  # R from the IMU quaternion (orientation)
+            torque = law.torques(angles, rates, reference, reference_rates, cosines,
+                                 quaternions=quaternions)
         else:
             torque = law.torques(angles, rates, reference, reference_rates, cosines)
         arm = self.arm
@@ -221,8 +226,9 @@ def closed_loop_from_scenarios(scenarios: Sequence[Any],
     reference = BatchedReference(setpoints, [trajectory(s) for s in scenarios])
     if first.controller == 'lyapunov':
         law: BatchedLaw = BatchedLyapunovLaw(controllers, [s.gains for s in scenarios])
-    elif first.controller in ('lqr', 'pid'):
-        kind = BatchedLqrLaw if first.controller == 'lqr' else BatchedPidLaw
+    elif first.controller in ('lqr', 'pid', 'geometric'):
+        kind = {'lqr': BatchedLqrLaw, 'pid': BatchedPidLaw,
+                'geometric': BatchedGeometricLaw}[first.controller]
         prefix = f'{first.controller}.'
         law = kind(controllers, [{k: v for k, v in s.law_parameters.items()
                                   if k.startswith(prefix)} for s in scenarios])
