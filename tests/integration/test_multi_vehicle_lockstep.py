@@ -143,8 +143,12 @@ def test_four_vehicles_share_one_monotonic_clock_fly_as_alone_and_one_leaves(
     # Every step once: 500 common steps, one command per vehicle still there.
     assert 'vehicle v3 left (its controller gone); 3 go on: v0, v1, v2' in coordinator.stderr, \
         coordinator.describe()
-    assert f'{SAMPLES} steps, {sum(counts.values())} commands forwarded' in \
-        coordinator.stderr, coordinator.describe()
+    # /v3's controller is stopped once its plant logged max_sim_time: whether it had answered
+    # the plant's last state (500 ms) by then is a race (a fresh clone forwarded 1750 of
+    # 1751 once), so that one answer may be missing; every other one must be there.
+    forwarded = sum(counts.values())
+    assert any(f'{SAMPLES} steps, {n} commands forwarded' in coordinator.stderr
+               for n in (forwarded, forwarded - 1)), coordinator.describe()
     for name, attitude, duration in zip(VEHICLES, ATTITUDES, DURATIONS):
         expected_stamps = [round(k * CONTROL_PERIOD * NS) for k in range(counts[name])]
         dds = samples[name]
