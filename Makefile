@@ -28,16 +28,26 @@ demo: setup
 # pytest exits 5 when it collected no test: that, like any non-zero code, fails the target.
 # On success nothing is printed after pytest's own summary line.
 # Each package's test/ runs as `colcon test --packages-select <pkg>` would (its own pytest run:
-# the ament linter tests have the same file names in every package), then tests/. A folder with
-# no test selected by PYTEST_ARGS (e.g. -m integration) is fine; with no PYTEST_ARGS it fails.
-TEST_DIRS := quad_msgs_util/test quad_plant/test quad_control/test tests
+# the ament linter tests have the same file names in every package). The three package runs
+# are pure Python and CPU-bound: they run side by side (2 cores; each prints when done), then
+# tests/ runs alone, since its DDS tests are timing-sensitive. A folder with no test selected
+# by PYTEST_ARGS (e.g. -m integration) is fine; with no PYTEST_ARGS it fails.
+PACKAGE_TEST_DIRS := quad_msgs_util/test quad_plant/test quad_control/test
 test: setup
-	@$(ENV) && failed=0 && for dir in $(TEST_DIRS); do \
-	  echo "=== make test: $$dir"; rc=0; python -m pytest -ra $(PYTEST_ARGS) $$dir || rc=$$?; \
+	@$(ENV) && failed=0 && logs="$$(mktemp -d)" && pids="" && \
+	for dir in $(PACKAGE_TEST_DIRS); do \
+	  log="$$logs/$${dir%%/*}"; \
+	  ( rc=0; python -m pytest -ra $(PYTEST_ARGS) $$dir > "$$log" 2>&1 || rc=$$?; echo $$rc > "$$log.rc" ) & \
+	  pids="$$pids $$!"; \
+	done; wait $$pids; \
+	for dir in $(PACKAGE_TEST_DIRS) tests; do \
+	  echo "=== make test: $$dir"; \
+	  if [ "$$dir" = tests ]; then rc=0; python -m pytest -ra $(PYTEST_ARGS) tests || rc=$$?; \
+	  else log="$$logs/$${dir%%/*}"; cat "$$log"; rc=$$(cat "$$log.rc"); fi; \
 	  if [ $$rc -eq 5 ] && [ -n "$(PYTEST_ARGS)" ]; then rc=0; fi; \
 	  if [ $$rc -eq 5 ]; then echo "make test: $$dir: pytest collected no tests (exit 5): failing" >&2; fi; \
 	  if [ $$rc -ne 0 ]; then echo "make test: $$dir: pytest exit code $$rc" >&2; failed=1; fi; \
-	done; exit $$failed
+	done; rm -rf "$$logs"; exit $$failed
 
 lint: setup
 	@$(ENV) && rc=0 && \

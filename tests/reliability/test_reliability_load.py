@@ -1,8 +1,8 @@
 """
-Reliability, part 4: load. Eight vehicles and one recorder for 60 s; nothing is lost.
+Reliability, part 4: load. Eight vehicles and one recorder for 30 s; nothing is lost.
 
 Eight namespaced vehicles (/v0 .. /v7: plant_node + controller_node each, realtime) and one
-``record`` of every vehicle's imu and motor_command plus /diagnostics run for 60 s of
+``record`` of every vehicle's imu and motor_command plus /diagnostics run for 30 s of
 simulated (= wall) time. The machine has 2 cores shared with other work, and one vehicle at the
 default 500 Hz costs about 60 % of a core (100 Hz: about 28 %, 50 Hz: about 16 %), so the plants
 publish at 50 Hz here (``QUAD_LOAD_RATE``; the control law is the same, one update per state).
@@ -19,7 +19,8 @@ Shown:
 - the plants counted every command as received (``commands_received``).
 
 ``QUAD_LOAD_SECONDS`` and ``QUAD_LOAD_VEHICLES`` change the duration and the vehicle count
-(tools/soak.sh runs it much longer). This is the only long test (about 80 s).
+(tools/soak.sh runs it for 30 min). 30 s by default (60 s until this session: the suite's
+time is shared; 15 s of settling and 15 s of holding still show the claim). About 45 s.
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ from ros_processes import Probe
 launcher = ros_processes.launcher  # fixtures
 probe = ros_processes.probe
 
-SECONDS = float(os.environ.get('QUAD_LOAD_SECONDS', '60'))
+SECONDS = float(os.environ.get('QUAD_LOAD_SECONDS', '30'))
 VEHICLES = int(os.environ.get('QUAD_LOAD_VEHICLES', '8'))
 RATE = float(os.environ.get('QUAD_LOAD_RATE', '50.0'))
 K3 = float(os.environ.get('QUAD_LOAD_K3', '0.2'))
