@@ -8,11 +8,16 @@ tests/reliability/test_reliability_inputs.py, so that each node is observed the 
   (topic, message), serialized messages (what the control loop publishes) deserialized with
   rclpy; every publisher reports one subscriber, so that lazy publishers publish everything.
 - :class:`LogCapture` stands in for a node's logger and keeps (level, text).
+- :func:`plant` yields a plant node built in a Context of the test's own, observed both ways
+  (tests/integration/test_plant_node.py and test_plant_node_realism.py).
 """
 
 from __future__ import annotations
 
-from typing import Any
+from contextlib import contextmanager
+from typing import Any, Iterator
+
+import pytest
 
 
 def capture(node: Any) -> list[tuple[str, Any]]:
@@ -47,3 +52,25 @@ class LogCapture:
     def find(self, text: str, level: str = '') -> list[str]:
         """Lines that hold ``text`` (at ``level`` only, if one is given)."""
         return [line for lv, line in self.lines if text in line and level in (lv, '')]
+
+
+@contextmanager
+def plant(ros_domain_id: int, **parameters: Any) -> Iterator[Any]:
+    """Yield a plant node in a Context of this test only; its publishers are captured."""
+    rclpy = pytest.importorskip('rclpy')
+    from quad_plant.plant_node import make_plant
+    from rclpy.parameter import Parameter
+    context = rclpy.context.Context()
+    rclpy.init(context=context, domain_id=ros_domain_id)
+    try:
+        node = make_plant(context=context, parameter_overrides=[
+            Parameter(k, value=v) for k, v in parameters.items()])
+        node.captured = capture(node)
+        node.log = LogCapture()
+        node.get_logger = lambda: node.log
+        try:
+            yield node
+        finally:
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)

@@ -17,10 +17,9 @@ battery and a fault at t = 0.01 s:
 
 from __future__ import annotations
 
-from contextlib import contextmanager
-from typing import Any, Iterator
+from typing import Any
 
-from node_harness import capture, LogCapture
+from node_harness import plant
 import pytest
 
 pytestmark = pytest.mark.integration
@@ -35,28 +34,6 @@ REALISM = {
     'realism.battery.enabled': True,
     'realism.faults': '[{kind: efficiency, motor: 2, start: 0.01, scale: 0.8}]',
 }
-
-
-@contextmanager
-def plant(ros_domain_id: int, **parameters: Any) -> Iterator[Any]:
-    """Yield a plant node in a Context of this test only; its publishers are captured."""
-    rclpy = pytest.importorskip('rclpy')
-    from quad_plant.plant_node import make_plant
-    from rclpy.parameter import Parameter
-    context = rclpy.context.Context()
-    rclpy.init(context=context, domain_id=ros_domain_id)
-    try:
-        node = make_plant(context=context, parameter_overrides=[
-            Parameter(k, value=v) for k, v in parameters.items()])
-        node.captured = capture(node)
-        node.log = LogCapture()
-        node.get_logger = lambda: node.log
-        try:
-            yield node
-        finally:
-            node.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=context)
 
 
 def take(node: Any, topic: str) -> list[Any]:
