@@ -49,7 +49,12 @@ def rotation_matrix(roll: float, pitch: float, yaw: float) -> tuple[tuple[float,
 
 def rotation_matrix_from_quaternion(x: float, y: float, z: float,
                                     w: float) -> tuple[tuple[float, ...], ...]:
-    """Body-to-world rotation matrix of a unit quaternion (x, y, z, w), as three row tuples."""
+    """
+    Body-to-world rotation matrix of a unit quaternion (x, y, z, w), as three row tuples.
+
+    Plain arithmetic, so numpy arrays work element-wise too (the batched plant and its
+    realism models call it with one array per component, bit for bit the scalar result).
+    """
     return ((1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)),
             (2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)),
             (2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)))

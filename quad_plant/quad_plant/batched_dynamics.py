@@ -38,7 +38,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from quad_msgs_util.attitude_math import quaternion_from_euler
+from quad_msgs_util.attitude_math import quaternion_from_euler, rotation_matrix_from_quaternion
 from quad_msgs_util.propeller_model import hover_coefficients, MIN_TIP_SPEED
 from quad_msgs_util.vehicle_parameters import VehicleParameters
 from quad_plant.disturbance import TorquePulse
@@ -681,15 +681,8 @@ class BatchedSimulation(StepClock):
         qx, qy, qz, qw = x[0], x[1], x[2], x[3]
         vx, vy, vz = x[14], x[15], x[16]
         # R^T v with R = rotation_matrix_from_quaternion (column i of R dotted with v)
-        r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
-        r01 = 2.0 * (qx * qy - qw * qz)
-        r02 = 2.0 * (qx * qz + qw * qy)
-        r10 = 2.0 * (qx * qy + qw * qz)
-        r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
-        r12 = 2.0 * (qy * qz - qw * qx)
-        r20 = 2.0 * (qx * qz - qw * qy)
-        r21 = 2.0 * (qy * qz + qw * qx)
-        r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rotation_matrix_from_quaternion(
+            qx, qy, qz, qw)
         body0 = r00 * vx + r10 * vy + r20 * vz
         body1 = r01 * vx + r11 * vy + r21 * vz
         body2 = r02 * vx + r12 * vy + r22 * vz

@@ -40,6 +40,7 @@ from typing import Deque, Optional, Sequence
 
 import numpy as np
 
+from quad_msgs_util.attitude_math import rotation_matrix_from_quaternion
 from quad_msgs_util.vehicle_parameters import VehicleParameters
 from quad_plant.realism.config import RealismConfig
 from quad_plant.realism.faults import FaultSchedule
@@ -409,15 +410,8 @@ class BatchedPlantRealism:
         else:
             rx, ry, rz = 0.0 - wx, 0.0 - wy, 0.0 - wz
         # rotation_matrix_from_quaternion, then air_i = R[0][i] rx + R[1][i] ry + R[2][i] rz
-        r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
-        r01 = 2.0 * (qx * qy - qw * qz)
-        r02 = 2.0 * (qx * qz + qw * qy)
-        r10 = 2.0 * (qx * qy + qw * qz)
-        r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
-        r12 = 2.0 * (qy * qz - qw * qx)
-        r20 = 2.0 * (qx * qz - qw * qy)
-        r21 = 2.0 * (qy * qz + qw * qx)
-        r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rotation_matrix_from_quaternion(
+            qx, qy, qz, qw)
         vx = r00 * rx + r10 * ry + r20 * rz
         vy = r01 * rx + r11 * ry + r21 * rz
         vz = r02 * rx + r12 * ry + r22 * rz
