@@ -18,14 +18,13 @@ attitude_sim.launch.py without ROS launch installed (launch is not on PyPI).
 from __future__ import annotations
 
 import glob
-import importlib.util
 import os
-import sys
 import tempfile
 import types
 from typing import Any
 
 from conftest import REPO_ROOT
+from launch_stand_ins import Config, install_stand_ins, load_launch_file, Recorded
 from quad_control.simulation.launch_overrides import (attitude_sim_overrides, overrides_path,
                                                       write_overrides)
 import yaml
@@ -57,43 +56,6 @@ def test_one_file_per_namespace_rewritten_in_place(tmp_path):
         assert yaml.safe_load(stream)['/**/plant']['ros__parameters']['time_mode'] == 'lockstep'
 
 
-class _Recorded:
-    """Stand-in for any launch action or substitution: keeps its arguments."""
-
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
-        self.args = args
-        self.kwargs = kwargs
-
-
-class _Config(_Recorded):
-    """LaunchConfiguration stand-in: performs to the value the test gives."""
-
-
-def _stub_launch_modules(monkeypatch: Any, log_dir: str) -> None:
-    """Install minimal launch / launch_ros modules: what attitude_sim.launch.py imports."""
-    modules = {name: types.ModuleType(name) for name in (
-        'launch', 'launch.actions', 'launch.logging',
-        'launch.substitutions', 'launch_ros', 'launch_ros.actions', 'launch_ros.substitutions')}
-    modules['launch'].LaunchContext = object
-    modules['launch'].LaunchDescription = _Recorded
-    for name in ('DeclareLaunchArgument', 'OpaqueFunction', 'Shutdown'):
-        setattr(modules['launch.actions'], name, _Recorded)
-    modules['launch.logging'].launch_config = types.SimpleNamespace(log_dir=log_dir)
-    modules['launch.substitutions'].LaunchConfiguration = _Config
-    modules['launch.substitutions'].PathJoinSubstitution = _Recorded
-    modules['launch_ros.actions'].Node = _Recorded
-    modules['launch_ros.substitutions'].FindPackageShare = _Recorded
-    for name, module in modules.items():
-        monkeypatch.setitem(sys.modules, name, module)
-
-
-def _load_launch_file() -> types.ModuleType:
-    spec = importlib.util.spec_from_file_location('attitude_sim_launch', LAUNCH_FILE)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def _context(values: dict, global_params: list | None = None) -> types.SimpleNamespace:
     """Return a LaunchContext stand-in: the arguments' values, the includer's globals."""
     configurations = {} if global_params is None else {'global_params': global_params}
@@ -114,7 +76,7 @@ def _file_parameters(path: str) -> dict:
     return merged
 
 
-def _effective(node: _Recorded, context: types.SimpleNamespace) -> dict:
+def _effective(node: Recorded, context: types.SimpleNamespace) -> dict:
     """Return the parameters launch_ros would give ``node``: globals, then its own, in order."""
     result: dict = {}
     own = node.kwargs['parameters']
@@ -122,9 +84,9 @@ def _effective(node: _Recorded, context: types.SimpleNamespace) -> dict:
         if isinstance(item, tuple):
             result[item[0]] = item[1]
         elif isinstance(item, dict):
-            result.update({k: context.perform_substitution(v) if isinstance(v, _Config)
+            result.update({k: context.perform_substitution(v) if isinstance(v, Config)
                            else v for k, v in item.items()})
-        elif isinstance(item, _Recorded):  # PathJoinSubstitution([FindPackageShare(p), ...])
+        elif isinstance(item, Recorded):  # PathJoinSubstitution([FindPackageShare(p), ...])
             package, *parts = item.args[0]
             result.update(_file_parameters(os.path.join(REPO_ROOT, package.args[0], *parts)))
         else:
@@ -133,8 +95,8 @@ def _effective(node: _Recorded, context: types.SimpleNamespace) -> dict:
 
 
 def _launch(monkeypatch: Any, log_dir: str) -> types.ModuleType:
-    _stub_launch_modules(monkeypatch, log_dir)
-    return _load_launch_file()
+    install_stand_ins(monkeypatch, log_dir)
+    return load_launch_file(LAUNCH_FILE, 'attitude_sim_launch')
 
 
 def test_every_argument_is_declared_and_the_nodes_come_at_launch_time(tmp_path, monkeypatch):
@@ -181,7 +143,7 @@ def test_params_file_replaces_the_package_defaults(tmp_path, monkeypatch):
     for node in launch._nodes(context):
         parameters = node.kwargs['parameters']
         assert parameters[0] == str(mine)
-        assert not any(isinstance(p, _Recorded) for p in parameters)  # no package file
+        assert not any(isinstance(p, Recorded) for p in parameters)  # no package file
     plant, controller = launch._nodes(context)
     assert _effective(controller, context)['k1'] == 0.11
     assert _effective(controller, context)['k2'] == 0.12

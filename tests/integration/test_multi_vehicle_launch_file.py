@@ -18,13 +18,12 @@ arguments. Shown:
 
 from __future__ import annotations
 
-import importlib.util
 import os
-import sys
 import types
 from typing import Any
 
 from conftest import REPO_ROOT
+from launch_stand_ins import Config, install_stand_ins, load_launch_file, Recorded
 import pytest
 from quad_plant.lockstep_parameters import PENDING_TOPIC, PLANT_CLOCK_TOPIC, SPECS
 
@@ -34,38 +33,11 @@ ARGUMENTS = {'vehicles': '4', 'prefix': 'v', 'controller': 'lyapunov', 'max_sim_
              'params_file': ''}
 
 
-class _Recorded:
-    """Stand-in for any launch action or substitution: keeps its arguments."""
-
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
-        self.args = args
-        self.kwargs = kwargs
-
-
-class _Config(_Recorded):
-    """LaunchConfiguration stand-in: performs to the value the test gives."""
-
-
 @pytest.fixture
 def launch(monkeypatch: Any) -> types.ModuleType:
     """Load the launch file with minimal launch / launch_ros stand-ins."""
-    modules = {name: types.ModuleType(name) for name in (
-        'launch', 'launch.actions', 'launch.substitutions', 'launch_ros', 'launch_ros.actions',
-        'launch_ros.substitutions')}
-    modules['launch'].LaunchContext = object
-    modules['launch'].LaunchDescription = _Recorded
-    for name in ('DeclareLaunchArgument', 'OpaqueFunction', 'Shutdown'):
-        setattr(modules['launch.actions'], name, _Recorded)
-    modules['launch.substitutions'].LaunchConfiguration = _Config
-    modules['launch.substitutions'].PathJoinSubstitution = _Recorded
-    modules['launch_ros.actions'].Node = _Recorded
-    modules['launch_ros.substitutions'].FindPackageShare = _Recorded
-    for name, module in modules.items():
-        monkeypatch.setitem(sys.modules, name, module)
-    spec = importlib.util.spec_from_file_location('multi_vehicle_lockstep_launch', LAUNCH_FILE)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    install_stand_ins(monkeypatch)
+    return load_launch_file(LAUNCH_FILE, 'multi_vehicle_lockstep_launch')
 
 
 def _context(values: dict, global_params: Any = None) -> types.SimpleNamespace:
@@ -75,12 +47,12 @@ def _context(values: dict, global_params: Any = None) -> types.SimpleNamespace:
                                  launch_configurations=configurations)
 
 
-def _own(node: _Recorded, context: types.SimpleNamespace) -> dict:
+def _own(node: Recorded, context: types.SimpleNamespace) -> dict:
     """Merge the node's dict parameters in order (files left out), substitutions performed."""
     merged: dict = {}
     for item in node.kwargs['parameters']:
         if isinstance(item, dict):
-            merged.update({k: context.perform_substitution(v) if isinstance(v, _Config) else v
+            merged.update({k: context.perform_substitution(v) if isinstance(v, Config) else v
                            for k, v in item.items()})
     return merged
 
@@ -110,7 +82,7 @@ def test_four_vehicles_and_one_coordinator_wired_as_the_coordinator_needs(launch
         assert _own(plant, context) == {'time_mode': 'lockstep', 'min_subscribers': 2,
                                         'max_sim_time': 5.0}
         assert _own(controller, context) == {'controller': 'lyapunov', 'use_sim_time': True}
-        files = [p for p in plant.kwargs['parameters'] if isinstance(p, _Recorded)]
+        files = [p for p in plant.kwargs['parameters'] if isinstance(p, Recorded)]
         assert [f.args[0][1:] for f in files] == [['config', 'plant.yaml']]
 
 

@@ -11,13 +11,12 @@ win).
 
 from __future__ import annotations
 
-import importlib.util
 import os
-import sys
 import types
 from typing import Any
 
 from conftest import REPO_ROOT
+from launch_stand_ins import install_stand_ins, load_launch_file, Recorded
 import pytest
 
 LAUNCH_FILE = os.path.join(REPO_ROOT, 'quad_control', 'launch', 'position_example.launch.py')
@@ -27,38 +26,11 @@ ARGUMENTS = {'namespace': 'uav1', 'time_mode': 'realtime', 'controller': 'pid',
              'waypoints': None}
 
 
-class _Recorded:
-    """Stand-in for any launch action or substitution: keeps its arguments."""
-
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
-        self.args = args
-        self.kwargs = kwargs
-
-
-class _Config(_Recorded):
-    """LaunchConfiguration stand-in."""
-
-
 @pytest.fixture(name='launch')
 def launch_fixture(monkeypatch: pytest.MonkeyPatch) -> types.ModuleType:
     """Return the launch file loaded with stand-in launch / launch_ros modules."""
-    modules = {name: types.ModuleType(name) for name in (
-        'launch', 'launch.actions', 'launch.substitutions', 'launch_ros', 'launch_ros.actions',
-        'launch_ros.substitutions')}
-    modules['launch'].LaunchContext = object
-    modules['launch'].LaunchDescription = _Recorded
-    for name in ('DeclareLaunchArgument', 'OpaqueFunction', 'Shutdown'):
-        setattr(modules['launch.actions'], name, _Recorded)
-    modules['launch.substitutions'].LaunchConfiguration = _Config
-    modules['launch.substitutions'].PathJoinSubstitution = _Recorded
-    modules['launch_ros.actions'].Node = _Recorded
-    modules['launch_ros.substitutions'].FindPackageShare = _Recorded
-    for name, module in modules.items():
-        monkeypatch.setitem(sys.modules, name, module)
-    spec = importlib.util.spec_from_file_location('position_example_launch', LAUNCH_FILE)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    install_stand_ins(monkeypatch)
+    return load_launch_file(LAUNCH_FILE, 'position_example_launch')
 
 
 def _context(launch: types.ModuleType, global_params: Any = None,
@@ -70,7 +42,7 @@ def _context(launch: types.ModuleType, global_params: Any = None,
                                  launch_configurations=configurations)
 
 
-def _own(node: _Recorded) -> dict:
+def _own(node: Recorded) -> dict:
     """Return the dict entries of a node's parameters merged (later wins), files left out."""
     merged: dict = {}
     for item in node.kwargs['parameters']:
@@ -98,7 +70,7 @@ def test_plant_controller_and_example_in_one_namespace(launch, time_mode):
         ('quad_control', 'example_position_controller', 'position_controller')]
     for node in (plant, controller, example):
         assert node.kwargs['namespace'].args == ('namespace',)
-        assert isinstance(node.kwargs['on_exit'], _Recorded)  # Shutdown(): one exits, all do
+        assert isinstance(node.kwargs['on_exit'], Recorded)  # Shutdown(): one exits, all do
     assert _own(plant) == {'mode': 'free_flight', 'time_mode': time_mode}
     lockstep = time_mode == 'lockstep'
     assert _own(controller)['use_sim_time'] is lockstep
