@@ -8,6 +8,8 @@ tests/reliability/test_reliability_inputs.py, so that each node is observed the 
   (topic, message), serialized messages (what the control loop publishes) deserialized with
   rclpy; every publisher reports one subscriber, so that lazy publishers publish everything.
 - :class:`LogCapture` stands in for a node's logger and keeps (level, text).
+- :func:`built_node` yields a node built in a Context of the test's own, its start-up log kept
+  (tests/integration/test_controller_node.py, test_position_controller_node.py).
 - :func:`plant` yields a plant node built in a Context of the test's own, observed both ways
   (tests/integration/test_plant_node.py and test_plant_node_realism.py).
 """
@@ -73,4 +75,36 @@ def plant(ros_domain_id: int, **parameters: Any) -> Iterator[Any]:
         finally:
             node.destroy_node()
     finally:
+        rclpy.try_shutdown(context=context)
+
+
+@contextmanager
+def built_node(node_class: Any, factory: Any, domain_id: int,
+               parameters: dict[str, Any]) -> Iterator[tuple[Any, LogCapture]]:
+    """
+    Yield ``(node, log)``: ``factory`` (e.g. make_controller) built in a Context of its own.
+
+    The class's ``get_logger`` is the capture while the node is built, so the start-up line is
+    kept too; the node's publishes are captured in ``node.published``.
+    """
+    import rclpy
+    from rclpy.parameter import Parameter
+    log = LogCapture()
+    context = rclpy.context.Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    try:
+        node_class.get_logger = lambda self: log
+        node = factory(context=context, parameter_overrides=[
+            Parameter(k, value=v) for k, v in parameters.items()])
+    except BaseException:
+        rclpy.try_shutdown(context=context)
+        raise
+    finally:
+        del node_class.get_logger
+    node.published = capture(node)
+    node.get_logger = lambda: log
+    try:
+        yield node, log
+    finally:
+        node.destroy_node()
         rclpy.try_shutdown(context=context)

@@ -38,7 +38,7 @@ import time
 from typing import Any, Iterator, Sequence
 
 from hypothesis import given, HealthCheck, settings, strategies as st
-from node_harness import capture, LogCapture
+from node_harness import built_node
 import pytest
 import ros_processes
 
@@ -53,30 +53,10 @@ SECRET = 'hunter2-SECRET-marker'
 @contextmanager
 def controller(domain_id: int, **parameters: Any) -> Iterator[Any]:
     """Yield a controller node (private context), its publishes captured, its log kept."""
-    import rclpy
     from quad_control.controller_node import ControllerNode, make_controller
-    from rclpy.parameter import Parameter
-    log = LogCapture()
-    context = rclpy.context.Context()
-    rclpy.init(context=context, domain_id=domain_id)
-    try:
-        # the class's get_logger while the node is built, so the start-up line is kept too
-        ControllerNode.get_logger = lambda self: log
-        node = make_controller(context=context, parameter_overrides=[
-            Parameter(k, value=v) for k, v in parameters.items()])
-    except BaseException:
-        rclpy.try_shutdown(context=context)
-        raise
-    finally:
-        del ControllerNode.get_logger
-    node.published = capture(node)
-    node.log = log.lines
-    node.get_logger = lambda: log
-    try:
+    with built_node(ControllerNode, make_controller, domain_id, parameters) as (node, log):
+        node.log = log.lines
         yield node
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
 
 
 def on(node: Any, topic: str) -> list[Any]:

@@ -17,7 +17,7 @@ from contextlib import contextmanager
 import math
 from typing import Any, Iterator
 
-from node_harness import capture, LogCapture
+from node_harness import built_node
 import pytest
 
 NS = 1_000_000_000
@@ -28,30 +28,12 @@ WEIGHT = 0.65 * 9.81  # os4
 @contextmanager
 def example_node(domain_id: int, **parameters: Any) -> Iterator[Any]:
     """Yield the example node (private context), its publishes captured, its log kept."""
-    import rclpy
     from quad_control.examples.position_controller_node import (make_position_controller,
                                                                 PositionControllerNode)
-    from rclpy.parameter import Parameter
-    log = LogCapture()
-    context = rclpy.context.Context()
-    rclpy.init(context=context, domain_id=domain_id)
-    try:
-        PositionControllerNode.get_logger = lambda self: log
-        node = make_position_controller(context=context, parameter_overrides=[
-            Parameter(k, value=v) for k, v in parameters.items()])
-    except BaseException:
-        rclpy.try_shutdown(context=context)
-        raise
-    finally:
-        del PositionControllerNode.get_logger
-    node.published = capture(node)
-    node.log = log
-    node.get_logger = lambda: log
-    try:
+    with built_node(PositionControllerNode, make_position_controller, domain_id,
+                    parameters) as (node, log):
+        node.log = log
         yield node
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
 
 
 def odometry(stamp_ns: int, position=(0.0, 0.0, 0.0), orientation=(0.0, 0.0, 0.0, 1.0),
