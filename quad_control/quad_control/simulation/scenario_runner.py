@@ -19,11 +19,16 @@ from typing import Callable, Optional, Sequence
 
 from quad_control.simulation.scenario import Scenario
 from quad_msgs_util.cli.managed_process import ManagedProcess
-from quad_msgs_util.interface import ATTITUDE_MODE_TOPICS
+from quad_msgs_util.interface import ATTITUDE_MODE_TOPICS, TOPICS
 from quad_plant.realism.parameters import realism_parameters
 
 #: Topics every scenario bag holds: all of an attitude-mode run (the interface table's).
 RECORDED_TOPICS = ATTITUDE_MODE_TOPICS
+#: Of those, the controller's: the plant waits for imu subscribers only, so the runner starts it
+#: once the recorder records these (a quiet machine flew a lockstep run in 0.45 s, before the
+#: recorder had discovered motor_command: a bag without commands).
+CONTROLLER_TOPICS = tuple(spec.name for spec in TOPICS
+                          if spec.publisher == 'controller' and spec.name in RECORDED_TOPICS)
 
 #: The plant logs "sim time T s of D s" at every tenth of a bounded run.
 PROGRESS = re.compile(r'sim time ([0-9.]+) s of')
@@ -174,6 +179,7 @@ class ScenarioRun:
                               + _parameter_args(controller_args, 'controller:')
                               + _parameter_args(plant_args, 'plant:')[1:])
             self._wait_for_text(sim, 'controller ', 30.0)
+            self._wait_for_recording(recorder)
             self._send_reference(sim, gate=sim)
             self._watch(sim)
         else:
@@ -181,11 +187,17 @@ class ScenarioRun:
                                      [executable('quad_control', 'controller_node')]
                                      + _parameter_args(controller_args))
             self._wait_for_text(controller, 'controller ', 30.0)
+            self._wait_for_recording(recorder)
             self._send_reference(controller)
             plant = self._start('plant', [executable('quad_plant', 'plant_node')]
                                 + _parameter_args(plant_args))
             self._watch(plant)
         time.sleep(0.5)  # let the last messages reach the recorder
+
+    def _wait_for_recording(self, recorder: ManagedProcess) -> None:
+        """Wait until the recorder has subscribed to every topic the controller publishes."""
+        for name in CONTROLLER_TOPICS:
+            self._wait_for_text(recorder, f'recording /{name} [', 30.0)
 
     def _send_reference(self, controller: ManagedProcess,
                         gate: Optional[ManagedProcess] = None) -> None:
